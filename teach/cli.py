@@ -1,0 +1,70 @@
+"""The ``teach`` command line: one sub-command per module of ``teach.commands``.
+
+Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int``. Errors of the ``TeachError`` family (and the drivers' and robot's
+error trees, which derive from it) print as one line on stderr with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+
+from teach import __version__
+from teach.errors import TeachError
+
+# Sub-command name -> module. Add a line here to add a command.
+COMMANDS: dict[str, str] = {
+    "simulate": "teach.commands.simulate",
+    "score": "teach.commands.score",
+}
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--config FILE`` and repeatable ``--set key=value``."""
+    parser.add_argument("--config", metavar="FILE", help="TOML file merged over the defaults")
+    parser.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        dest="overrides",
+        help="override one key, e.g. --set pipeline.d_limit=0.06 (repeatable)",
+    )
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
+    """The parser with every registered sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="teach", description="Robot programming by demonstration, corrected by vision."
+    )
+    parser.add_argument("--version", action="version", version=f"teach {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    modules: dict[str, ModuleType] = {}
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        modules[name] = module
+        command_parser = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        module.add_arguments(command_parser)
+    return parser, modules
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``teach`` console script."""
+    parser, modules = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(modules[args.command].run(args))
+    except TeachError as err:
+        print(f"teach {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"teach {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

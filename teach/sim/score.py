@@ -1,0 +1,70 @@
+"""Compare a (corrected or raw) hand trajectory with a simulated take's truth.
+
+The paper's success criterion (III-A): a cube's footprint must overlap its target, i.e.
+the tool is within one cube side (30 mm) horizontally of the true position at every pick
+and every place. Events are evaluated at the trigger changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pipeline.types import HandTrajectory
+from teach.sim.scene import CUBE_SIDE
+
+SUCCESS_RADIUS = CUBE_SIDE  # m, horizontal
+STRICT_RADIUS = 0.010  # m, 3-D
+
+
+@dataclass(frozen=True)
+class Score:
+    """Per-event errors and the verdicts."""
+
+    horizontal: np.ndarray  # (n_events,) m
+    spatial: np.ndarray  # (n_events,) m, 3-D
+
+    @property
+    def success(self) -> bool:
+        """Every event within 30 mm horizontally (the paper's criterion)."""
+        return bool(self.horizontal.size and np.all(self.horizontal < SUCCESS_RADIUS))
+
+    @property
+    def strict_success(self) -> bool:
+        """Every event within 10 mm in 3-D."""
+        return bool(self.spatial.size and np.all(self.spatial < STRICT_RADIUS))
+
+    @property
+    def median(self) -> float:
+        """Median horizontal event error, m."""
+        return float(np.median(self.horizontal)) if self.horizontal.size else float("nan")
+
+    @property
+    def worst(self) -> float:
+        """Largest horizontal event error, m."""
+        return float(np.max(self.horizontal)) if self.horizontal.size else float("nan")
+
+
+def position_at(trajectory: HandTrajectory, t: np.ndarray) -> np.ndarray:
+    """Linear interpolation of a trajectory at times ``t``."""
+    return np.column_stack([np.interp(t, trajectory.t, trajectory.p[:, k]) for k in range(3)])
+
+
+def score_events(trajectory: HandTrajectory, truth: dict[str, Any]) -> Score:
+    """Errors of ``trajectory`` at the truth's events."""
+    events = truth["events"]
+    t = np.array([e["t"] for e in events], dtype=float)
+    true = np.array([e["position"] for e in events], dtype=float).reshape(-1, 3)
+    got = position_at(trajectory, t)
+    return Score(
+        horizontal=np.linalg.norm(got[:, :2] - true[:, :2], axis=1),
+        spatial=np.linalg.norm(got - true, axis=1),
+    )
+
+
+def trajectory_rmse(trajectory: HandTrajectory, true: HandTrajectory) -> float:
+    """RMS 3-D error over the whole take, m."""
+    got = position_at(trajectory, true.t)
+    return float(np.sqrt(np.mean(np.sum((got - true.p) ** 2, axis=1))))

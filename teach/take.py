@@ -1,0 +1,247 @@
+"""The take folder: reading its CSV files strictly and writing results atomically.
+
+A take folder (DESIGN.md) holds ``hand.csv`` (``t,x,y,z`` and optionally
+``qw,qx,qy,qz``), ``objects.csv`` (``t,id,x,y,z``), optionally ``trigger.csv``
+(``t,pressed``), and what ``teach`` writes back. Every reader raises one
+:class:`~teach.errors.TakeError` naming the file, the row (the file's line number,
+header = line 1) and the column; writers go through a temporary file and a rename, so a
+failed run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from pipeline.types import FloatArray, HandTrajectory, ObjectObservations, TriggerSignal
+from teach.errors import TakeError
+
+HAND_FILE = "hand.csv"
+OBJECTS_FILE = "objects.csv"
+TRIGGER_FILE = "trigger.csv"
+CORRECTED_FILE = "corrected.csv"
+CORRECTION_FILE = "correction.json"
+TRUTH_FILE = "truth.json"
+
+HAND_COLUMNS = ("t", "x", "y", "z")
+HAND_QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
+OBJECT_COLUMNS = ("t", "id", "x", "y", "z")
+TRIGGER_COLUMNS = ("t", "pressed")
+
+
+def _read_table(
+    path: Path, required: Sequence[str], optional: Sequence[str] = ()
+) -> tuple[list[str], list[list[str]]]:
+    """Read a CSV with a header row; check the columns. Returns (header, rows)."""
+    if not path.is_file():
+        raise TakeError(path, "file not found")
+    with path.open(newline="") as handle:
+        reader = csv.reader(handle)
+        try:
+            header = [name.strip() for name in next(reader)]
+        except StopIteration:
+            raise TakeError(path, "file is empty (no header row)") from None
+        rows = list(reader)
+    for name in required:
+        if name not in header:
+            raise TakeError(path, f"missing column '{name}' (header: {','.join(header)})", row=1)
+    allowed = set(required) | set(optional)
+    for name in header:
+        if name not in allowed:
+            raise TakeError(path, f"unexpected column '{name}'", row=1, column=name)
+    if len(set(header)) != len(header):
+        raise TakeError(path, "a column name appears twice", row=1)
+    present_optional = [name for name in optional if name in header]
+    if present_optional and len(present_optional) != len(optional):
+        missing = [name for name in optional if name not in header]
+        raise TakeError(path, f"incomplete optional columns, missing {missing}", row=1)
+    if not rows:
+        raise TakeError(path, "no data rows")
+    return header, rows
+
+
+def _numeric(
+    path: Path, header: list[str], rows: list[list[str]], columns: Sequence[str]
+) -> FloatArray:
+    """Parse ``columns`` of every row as finite floats, naming the first bad cell."""
+    index = [header.index(name) for name in columns]
+    out = np.empty((len(rows), len(columns)), dtype=np.float64)
+    for r, row in enumerate(rows):
+        line = r + 2
+        if len(row) != len(header):
+            raise TakeError(path, f"expected {len(header)} values, got {len(row)}", row=line)
+        for c, i in enumerate(index):
+            text = row[i].strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise TakeError(
+                    path, f"not a number: '{text}'", row=line, column=columns[c]
+                ) from None
+            if not math.isfinite(value):
+                raise TakeError(path, f"value is {text}", row=line, column=columns[c])
+            out[r, c] = value
+    return out
+
+
+def _check_time(path: Path, t: FloatArray, *, strictly: bool) -> None:
+    steps = np.diff(t)
+    bad = np.nonzero(steps <= 0 if strictly else steps < 0)[0]
+    if bad.size:
+        line = int(bad[0]) + 3
+        what = "increasing" if strictly else "non-decreasing"
+        raise TakeError(
+            path, f"time is not {what} ({t[bad[0] + 1]} after {t[bad[0]]})", row=line, column="t"
+        )
+
+
+def read_hand(folder: Path) -> HandTrajectory:
+    """Read ``hand.csv``; time must be strictly increasing."""
+    return read_hand_file(folder / HAND_FILE)
+
+
+def read_hand_file(path: Path) -> HandTrajectory:
+    """Read a ``t,x,y,z[,qw,qx,qy,qz]`` trajectory file (``hand.csv``, ``corrected.csv``)."""
+    header, rows = _read_table(path, HAND_COLUMNS, HAND_QUAT_COLUMNS)
+    values = _numeric(path, header, rows, HAND_COLUMNS)
+    _check_time(path, values[:, 0], strictly=True)
+    return HandTrajectory(t=values[:, 0].copy(), p=values[:, 1:4].copy())
+
+
+def read_hand_quaternions(folder: Path) -> FloatArray | None:
+    """The optional ``qw,qx,qy,qz`` columns of ``hand.csv`` (scalar first), or None."""
+    path = folder / HAND_FILE
+    header, rows = _read_table(path, HAND_COLUMNS, HAND_QUAT_COLUMNS)
+    if "qw" not in header:
+        return None
+    return _numeric(path, header, rows, HAND_QUAT_COLUMNS)
+
+
+def read_objects(folder: Path) -> ObjectObservations:
+    """Read ``objects.csv``; ids must be integers, time non-decreasing."""
+    path = folder / OBJECTS_FILE
+    header, rows = _read_table(path, OBJECT_COLUMNS)
+    values = _numeric(path, header, rows, ("t", "x", "y", "z"))
+    id_index = header.index("id")
+    ids = np.empty(len(rows), dtype=np.int64)
+    for r, row in enumerate(rows):
+        text = row[id_index].strip()
+        try:
+            ids[r] = int(text)
+        except ValueError:
+            raise TakeError(
+                path, f"object id is not an integer: '{text}'", row=r + 2, column="id"
+            ) from None
+    _check_time(path, values[:, 0], strictly=False)
+    return ObjectObservations(t=values[:, 0].copy(), ids=ids, p=values[:, 1:4].copy())
+
+
+def read_trigger(folder: Path) -> TriggerSignal | None:
+    """Read ``trigger.csv`` if present; ``pressed`` must be 0 or 1."""
+    path = folder / TRIGGER_FILE
+    if not path.exists():
+        return None
+    header, rows = _read_table(path, TRIGGER_COLUMNS)
+    values = _numeric(path, header, rows, TRIGGER_COLUMNS)
+    bad = np.nonzero((values[:, 1] != 0) & (values[:, 1] != 1))[0]
+    if bad.size:
+        raise TakeError(path, "pressed must be 0 or 1", row=int(bad[0]) + 2, column="pressed")
+    _check_time(path, values[:, 0], strictly=True)
+    return TriggerSignal(t=values[:, 0].copy(), pressed=values[:, 1].astype(bool))
+
+
+@contextmanager
+def atomic_writer(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Open a temporary file beside ``path``; rename it over ``path`` only on success."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_all_or_nothing(writers: dict[Path, Callable[[IO[Any]], None]]) -> None:
+    """Write several files so that either all are replaced or none is.
+
+    Each callable writes one file's content; all go to temporary files first, and the
+    renames happen only once every one has succeeded.
+    """
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, write in writers.items():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            staged.append((tmp, path))
+            with os.fdopen(fd, "w", newline="") as handle:
+                write(handle)
+                handle.flush()
+                os.fsync(handle.fileno())
+        for tmp, path in staged:
+            os.replace(tmp, path)
+    finally:
+        for tmp, _ in staged:
+            Path(tmp).unlink(missing_ok=True)
+
+
+def csv_writer(columns: Sequence[str], data: FloatArray, fmt: str = "%.6f") -> Callable[[IO[Any]], None]:
+    """A writer callable for :func:`write_all_or_nothing`: header, then ``data`` rows."""
+
+    def write(handle: IO[Any]) -> None:
+        handle.write(",".join(columns) + "\n")
+        np.savetxt(handle, data, fmt=fmt, delimiter=",")
+
+    return write
+
+
+def json_writer(payload: Any) -> Callable[[IO[Any]], None]:
+    """A writer callable for :func:`write_all_or_nothing`: indented JSON."""
+
+    def write(handle: IO[Any]) -> None:
+        json.dump(payload, handle, indent=2)
+        handle.write("\n")
+
+    return write
+
+
+def write_hand(folder: Path, hand: HandTrajectory, name: str = HAND_FILE) -> None:
+    """Write a ``t,x,y,z`` trajectory file atomically."""
+    write_all_or_nothing(
+        {folder / name: csv_writer(HAND_COLUMNS, np.column_stack([hand.t, hand.p]))}
+    )
+
+
+def write_objects(folder: Path, objects: ObjectObservations) -> None:
+    """Write ``objects.csv`` atomically."""
+
+    def write(handle: IO[Any]) -> None:
+        handle.write(",".join(OBJECT_COLUMNS) + "\n")
+        for t, i, p in zip(objects.t, objects.ids, objects.p):
+            handle.write(f"{t:.6f},{int(i)},{p[0]:.6f},{p[1]:.6f},{p[2]:.6f}\n")
+
+    write_all_or_nothing({folder / OBJECTS_FILE: write})
+
+
+def write_trigger(folder: Path, trigger: TriggerSignal) -> None:
+    """Write ``trigger.csv`` atomically."""
+
+    def write(handle: IO[Any]) -> None:
+        handle.write(",".join(TRIGGER_COLUMNS) + "\n")
+        for t, pressed in zip(trigger.t, trigger.pressed):
+            handle.write(f"{t:.6f},{int(bool(pressed))}\n")
+
+    write_all_or_nothing({folder / TRIGGER_FILE: write})
