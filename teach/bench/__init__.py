@@ -1,0 +1,12 @@
+"""``make bench``: measurements, not tests. One module per area, run in order.
+
+Each module in :data:`SECTIONS` defines ``TITLE`` and ``run(quick: bool) -> None`` which
+prints its tables. ``python -m teach.bench [NAME ...]`` runs all or the named ones.
+"""
+
+from __future__ import annotations
+
+# Name -> module. Add a line here to add a benchmark section.
+SECTIONS: dict[str, str] = {
+    "pipeline": "teach.bench.pipeline",
+}
