@@ -1,0 +1,141 @@
+"""Hand POIs of the robust mode: anchored by the trigger, or from stillness alone.
+
+The trigger closes the pinch, so every press is a grasp (pick) and every release a
+release (place), exact in time and in type. An event's hand POI is the still span of the
+hand around the trigger change, and its position is the mean of the still hand positions
+within ``event_window`` of the change (the pinch closes there). Stillnesses that hold no
+trigger change (rests, hesitations) become position-only POIs: they are not paired, but
+they are corrected like their neighbours and remain via-points of the program.
+
+Without ``trigger.csv`` every stillness of at least ``min_pause`` is a hand POI of
+unknown type, timed by its middle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.robust.params import RobustParams
+from pipeline.types import FloatArray, HandTrajectory, Poi, TriggerSignal
+
+
+@dataclass(frozen=True)
+class HandEvent:
+    """A hand POI with its anchor.
+
+    Attributes
+    ----------
+    poi : the still span ``[s, P, e]`` (m, s).
+    t : event time, s: the trigger change, or the POI's middle without a trigger.
+    kind : ``"pick"`` (press), ``"place"`` (release), or ``None`` (type unknown).
+    anchored : True when a trigger change defines it.
+    """
+
+    poi: Poi
+    t: float
+    kind: str | None
+    anchored: bool
+
+
+def still_mask(hand: HandTrajectory, radius: float, window: float) -> np.ndarray:
+    """Samples at which the hand stays within ``radius`` over a centred ``window``.
+
+    A sample is still when the positions from ``t − window/2`` to ``t + window/2`` all lie
+    within ``radius`` of their mean — checked through the half-window displacements, which
+    is equivalent up to a factor two and needs no quadratic scan.
+
+    Returns
+    -------
+    (N,) bool.
+    """
+    t, p = hand.t, hand.p
+    lo = np.searchsorted(t, t - window / 2, side="left")
+    hi = np.clip(np.searchsorted(t, t + window / 2, side="right") - 1, 0, t.shape[0] - 1)
+    ahead = np.linalg.norm(p[hi] - p, axis=1)
+    behind = np.linalg.norm(p - p[lo], axis=1)
+    return (ahead < radius) & (behind < radius)
+
+
+def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges ``[a, b]`` (inclusive) of the runs of True in ``mask``."""
+    padded = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def still_spans(hand: HandTrajectory, params: RobustParams) -> list[tuple[int, int]]:
+    """Runs of stillness of the hand, as inclusive index ranges, in time order."""
+    return _spans(still_mask(hand, params.still_radius, params.min_pause / 2))
+
+
+def _poi(hand: HandTrajectory, a: int, b: int) -> Poi:
+    return Poi(s=float(hand.t[a]), P=np.median(hand.p[a : b + 1], axis=0), e=float(hand.t[b]))
+
+
+def trigger_events(
+    hand: HandTrajectory, trigger: TriggerSignal, params: RobustParams
+) -> list[HandEvent]:
+    """One anchored hand POI per trigger change, and position-only POIs for other pauses.
+
+    Returns
+    -------
+    Hand events in time order; anchored ones have ``kind`` "pick" or "place".
+    """
+    change_t, pressed = trigger.changes()
+    inside = (change_t >= hand.t[0]) & (change_t <= hand.t[-1])
+    change_t, pressed = change_t[inside], pressed[inside]
+    spans = still_spans(hand, params)
+    starts = np.array([hand.t[a] for a, _ in spans])
+    ends = np.array([hand.t[b] for _, b in spans])
+    used: set[int] = set()
+    events: list[HandEvent] = []
+    for k, (t_change, is_press) in enumerate(zip(change_t, pressed, strict=True)):
+        t0, t1 = t_change - params.event_window, t_change + params.event_window
+        # The still span holding the change; if the hand moved right at the change (a
+        # hurried grasp), the window itself is the POI.
+        holding = np.flatnonzero((starts <= t_change) & (ends >= t_change))
+        if holding.size:
+            a, b = spans[int(holding[0])]
+            used.add(int(holding[0]))
+            s, e = float(hand.t[a]), float(hand.t[b])
+        else:
+            s, e = t0, t1
+        # Neighbouring changes (a quick re-grasp) bound the span at the midpoints.
+        if k > 0:
+            s = max(s, 0.5 * (change_t[k - 1] + t_change))
+        if k + 1 < change_t.shape[0]:
+            e = min(e, 0.5 * (t_change + change_t[k + 1]))
+        s, e = min(s, t_change), max(e, t_change)
+        window = (hand.t >= max(s, t0)) & (hand.t <= min(e, t1))
+        if not np.any(window):
+            window = np.abs(hand.t - t_change) == np.min(np.abs(hand.t - t_change))
+        P: FloatArray = hand.p[window].mean(axis=0)
+        events.append(
+            HandEvent(
+                poi=Poi(s=float(s), P=P, e=float(e)),
+                t=float(t_change),
+                kind="pick" if bool(is_press) else "place",
+                anchored=True,
+            )
+        )
+    for index, (a, b) in enumerate(spans):
+        if index in used or hand.t[b] - hand.t[a] < params.min_pause:
+            continue
+        poi = _poi(hand, a, b)
+        if any(ev.poi.s <= poi.e and poi.s <= ev.poi.e for ev in events if ev.anchored):
+            continue
+        events.append(HandEvent(poi=poi, t=0.5 * (poi.s + poi.e), kind=None, anchored=False))
+    return sorted(events, key=lambda ev: ev.poi.s)
+
+
+def position_only_events(hand: HandTrajectory, params: RobustParams) -> list[HandEvent]:
+    """Without a trigger: every stillness of at least ``min_pause`` is a hand POI."""
+    events = []
+    for a, b in still_spans(hand, params):
+        if hand.t[b] - hand.t[a] < params.min_pause:
+            continue
+        poi = _poi(hand, a, b)
+        events.append(HandEvent(poi=poi, t=0.5 * (poi.s + poi.e), kind=None, anchored=False))
+    return events

@@ -1,0 +1,216 @@
+"""``correct_robust``: the trigger-anchored correction (``mode = "robust"``).
+
+Steps, each in its module:
+
+1. hand POIs anchored by the trigger's presses (picks) and releases (places), plus
+   position-only POIs for the other pauses (:mod:`pipeline.robust.hand_events`);
+2. object POIs from each cube's resting spots, with the time window of each pick and
+   place (:mod:`pipeline.robust.rest_tracking`);
+3. a global search over heading and translation (:func:`~pipeline.robust.pairing.global_search`);
+4. assignment on the combined spatial + temporal cost, types respected, refined with the
+   heading + offset model (:mod:`pipeline.robust.model`) and then with each event's
+   neighbours' local correction, until it no longer changes;
+5. local correction of every event and of the motion between (:mod:`pipeline.robust.local`).
+
+Without ``trigger.csv`` the same machinery runs on position-only hand POIs, and the
+result says so in its warnings.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pipeline.errors import PipelineInputError
+from pipeline.robust.hand_events import HandEvent, position_only_events, trigger_events
+from pipeline.robust.local import correct_locally, offset_knots, offsets_at
+from pipeline.robust.model import HeadingOffset, robust_fit
+from pipeline.robust.pairing import assign, compatibility, cost_matrix, global_search
+from pipeline.robust.params import RobustParams
+from pipeline.robust.rest_tracking import ObjectEvent, track_rests
+from pipeline.types import (
+    Correction,
+    FloatArray,
+    HandTrajectory,
+    ObjectObservations,
+    Pair,
+    Registration,
+    TriggerSignal,
+)
+
+if TYPE_CHECKING:
+    from pipeline.params import PipelineParams
+
+NO_TRIGGER_WARNING = (
+    "no trigger signal: hand POIs found from stillness alone (type unknown, timed by "
+    "their middle); pairing is less certain than with trigger.csv"
+)
+
+
+def _hand_events(
+    hand: HandTrajectory, trigger: TriggerSignal | None, rp: RobustParams, warnings: list[str]
+) -> tuple[list[HandEvent], bool]:
+    if trigger is not None:
+        change_t, _ = trigger.changes()
+        if np.any((change_t >= hand.t[0]) & (change_t <= hand.t[-1])):
+            return trigger_events(hand, trigger, rp), True
+        warnings.append("trigger signal has no press or release within the hand trajectory")
+    warnings.append(NO_TRIGGER_WARNING)
+    return position_only_events(hand, rp), False
+
+
+def _leave_one_out(
+    events: list[HandEvent],
+    eligible: list[int],
+    pairs: list[tuple[int, int]],
+    model: HeadingOffset,
+    H: FloatArray,
+    Ob: FloatArray,
+) -> FloatArray:
+    """Where each eligible event's hand POI goes under ``G`` plus its neighbours' ``δ``.
+
+    For a paired event its own pair is left out, so a wrong pair cannot vouch for itself.
+    """
+    predicted = model.apply(H)
+    spans = [(events[eligible[a]].poi.s, events[eligible[a]].poi.e) for a, _ in pairs]
+    deltas = [Ob[b] - model.apply(H[a]) for a, b in pairs]
+    for a in range(H.shape[0]):
+        keep = [k for k, (pa, _) in enumerate(pairs) if pa != a]
+        if not keep:
+            continue
+        knot_t, knot_d = offset_knots([spans[k] for k in keep], [deltas[k] for k in keep])
+        predicted[a] += offsets_at(np.array([events[eligible[a]].t]), knot_t, knot_d)[0]
+    return predicted
+
+
+def pair_events(
+    events: list[HandEvent],
+    eligible: list[int],
+    object_events: list[ObjectEvent],
+    rp: RobustParams,
+) -> tuple[list[tuple[int, int]], HeadingOffset, float]:
+    """Registration, then assignment and model refined in turn.
+
+    Returns
+    -------
+    pairs : (index into ``eligible``, index into ``object_events``).
+    model : the heading + offset model fitted to the pairs.
+    score : the global search's kernel agreement (in pairs).
+    """
+    chosen = [events[i] for i in eligible]
+    H = np.array([ev.poi.P for ev in chosen]).reshape(-1, 3)
+    Ob = np.array([oe.poi.P for oe in object_events]).reshape(-1, 3)
+    compatible, gaps = compatibility(chosen, object_events, rp)
+    kinds_ok = np.array(
+        [[ev.kind is None or ev.kind == oe.kind for oe in object_events] for ev in chosen],
+        dtype=bool,
+    ).reshape(compatible.shape)
+    search = global_search(H, Ob, compatible, rp)
+    model = search.model
+    pairs: list[tuple[int, int]] = []
+    # Stage 1: the global model alone; stage 2: with the neighbours' local correction.
+    for local in (False, True):
+        for _ in range(rp.max_iterations):
+            predicted = (
+                _leave_one_out(events, eligible, pairs, model, H, Ob) if local else (model.apply(H))
+            )
+            new_pairs = sorted(
+                assign(cost_matrix(predicted, Ob, kinds_ok, gaps, rp), rp.assignment_gate)
+            )
+            if new_pairs:
+                a_idx = [a for a, _ in new_pairs]
+                b_idx = [b for _, b in new_pairs]
+                model, _ = robust_fit(H[a_idx], Ob[b_idx], rp.kernel_width)
+            if new_pairs == pairs:
+                break
+            pairs = new_pairs
+    return pairs, model, search.score
+
+
+def correct_robust(
+    hand: HandTrajectory,
+    objects: ObjectObservations,
+    trigger: TriggerSignal | None,
+    params: PipelineParams,
+) -> Correction:
+    """Correct ``hand`` with ``objects``, anchored by ``trigger`` when given.
+
+    Parameters
+    ----------
+    hand : (N,) inertial tool-tip trajectory. objects : camera detections.
+    trigger : trigger changes, or None (position-only hand POIs, with a warning).
+    params : the pipeline parameters; ``params.robust`` is used.
+
+    Raises
+    ------
+    PipelineInputError
+        When the hand trajectory has fewer than two samples or there are no detections.
+    """
+    if hand.t.shape[0] < 2:
+        raise PipelineInputError("hand trajectory: fewer than two samples")
+    if objects.t.shape[0] == 0:
+        raise PipelineInputError("object observations: no data")
+    rp: RobustParams = params.robust
+    warnings: list[str] = []
+    events, anchored = _hand_events(hand, trigger, rp, warnings)
+    tracking = track_rests(objects, rp, float(hand.t[-1]))
+    object_events = tracking.events
+    eligible = [i for i, ev in enumerate(events) if ev.anchored or not anchored]
+    if not object_events:
+        warnings.append("no cube was seen to move: the trajectory is left uncorrected")
+    if not eligible:
+        warnings.append("no hand POI found: the trajectory is left uncorrected")
+    pairs: list[tuple[int, int]] = []
+    model = HeadingOffset(0.0, np.zeros(3))
+    score = 0.0
+    if object_events and eligible:
+        pairs, model, score = pair_events(events, eligible, object_events, rp)
+    if object_events and eligible and not pairs:
+        warnings.append("no hand POI could be paired with a camera event: left uncorrected")
+    if len(pairs) == 1:
+        warnings.append("a single pair: heading not observable, offset corrected only")
+
+    H = np.array([events[i].poi.P for i in eligible]).reshape(-1, 3)
+    Ob = np.array([oe.poi.P for oe in object_events]).reshape(-1, 3)
+    spans = [(events[eligible[a]].poi.s, events[eligible[a]].poi.e) for a, _ in pairs]
+    deltas = [Ob[b] - model.apply(H[a]) for a, b in pairs]
+    corrected = correct_locally(hand, model, spans, deltas)
+
+    paired_hand = {a for a, _ in pairs}
+    for a, index in enumerate(eligible):
+        ev = events[index]
+        if a not in paired_hand and ev.anchored:
+            warnings.append(
+                f"{'press' if ev.kind == 'pick' else 'release'} at t={ev.t:.2f} s ({ev.kind}) "
+                "has no matching camera event: corrected from its neighbours in time"
+            )
+    paired_objects = {b for _, b in pairs}
+    for b, oe in enumerate(object_events):
+        if b not in paired_objects:
+            warnings.append(
+                f"cube {oe.poi.object_id}: {oe.kind} seen by the camera in "
+                f"[{oe.window[0]:.2f}, {oe.window[1]:.2f}] s matched by no hand event"
+            )
+    out_pairs = [
+        Pair(
+            hand_index=eligible[a],
+            object_index=b,
+            residual=float(np.linalg.norm(Ob[b] - model.apply(H[a]))),
+        )
+        for a, b in pairs
+    ]
+    out_pairs.sort(key=lambda pair: events[pair.hand_index].t)
+    shift = model.T
+    return Correction(
+        hand_pois=[ev.poi for ev in events],
+        object_pois=[oe.poi for oe in object_events],
+        pairs=out_pairs,
+        registration=Registration(theta=model.theta, T=np.asarray(shift), cost=-score),
+        transform=model.transform(),
+        corrected=corrected,
+        warnings=warnings,
+        mode="robust",
+        object_kinds=[oe.kind for oe in object_events],
+        static_objects=list(tracking.static_objects),
+    )

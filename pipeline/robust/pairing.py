@@ -1,0 +1,168 @@
+"""Registration and assignment of the robust mode.
+
+Compatibility (space-free): a hand event and an object event may be paired only if their
+types agree (a press pairs with a pick — the start of a cube's move —, a release with a
+place — its end; a position-only hand POI may be either) and the hand event's time falls
+within ``time_tolerance`` of the camera's window for the object event.
+
+Registration (global, no starting point): for every heading θ on a grid over the whole
+circle (step ``heading_step``), every compatible pair proposes the translation that puts
+its hand POI onto its object POI; each proposal is scored by the kernel agreement
+``Σ_i max_j exp(−‖O_j − (Rz(θ) H_i + T)‖² / 2w²)`` over compatible pairs. The best (θ, T)
+seeds the refinement; it cannot "lose lock" however far the heading error carries the
+hand from the cubes, because no local optimiser is involved.
+
+Assignment: Hungarian method on the combined cost
+``C_ij = (d_s / kernel_width)² + (d_t / frame_period)²`` where ``d_s`` is the 3-D distance
+between the object POI and the hand POI under the current model and ``d_t`` how far the
+hand event lies outside the object event's time window; incompatible types cost ∞, and
+every event may stay unpaired at the cost ``assignment_gate``. Model and assignment are
+refined in turn until the assignment no longer changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from pipeline.robust.hand_events import HandEvent
+from pipeline.robust.model import HeadingOffset
+from pipeline.robust.params import RobustParams
+from pipeline.robust.rest_tracking import ObjectEvent
+from pipeline.types import FloatArray
+
+INFEASIBLE = 1e12  # cost of a pair of incompatible types
+
+
+def time_gap(hand: HandEvent, obj: ObjectEvent) -> float:
+    """How far, s, the hand event lies outside the object event's window (0 inside).
+
+    An anchored event is an instant; a position-only POI is its span ``[s, e]``.
+    """
+    lo, hi = obj.window
+    if hand.anchored:
+        start = end = hand.t
+    else:
+        start, end = hand.poi.s, hand.poi.e
+    return float(max(0.0, lo - end, start - hi))
+
+
+def kinds_match(hand: HandEvent, obj: ObjectEvent) -> bool:
+    """A press pairs with a pick, a release with a place; an untyped POI with either."""
+    return hand.kind is None or hand.kind == obj.kind
+
+
+def compatibility(
+    hand: list[HandEvent], objects: list[ObjectEvent], params: RobustParams
+) -> tuple[np.ndarray, FloatArray]:
+    """Boolean (n_h, n_o) compatibility and the (n_h, n_o) time gaps, s."""
+    gaps = np.array([[time_gap(h, o) for o in objects] for h in hand]).reshape(
+        len(hand), len(objects)
+    )
+    kinds = np.array([[kinds_match(h, o) for o in objects] for h in hand], dtype=bool).reshape(
+        len(hand), len(objects)
+    )
+    return kinds & (gaps <= params.time_tolerance), gaps
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Best heading and offset of the global search."""
+
+    model: HeadingOffset
+    score: float  # kernel agreement, in pairs (≤ number of hand events)
+    candidates: int  # compatible pairs considered
+
+
+def global_search(
+    H: FloatArray, Ob: FloatArray, compatible: np.ndarray, params: RobustParams
+) -> SearchResult:
+    """Grid over θ × pair-proposed translations, scored by kernel agreement.
+
+    Parameters
+    ----------
+    H : (n_h, 3) hand POI positions. Ob : (n_o, 3) object POI positions.
+    compatible : (n_h, n_o) bool.
+    """
+    hi, oj = np.nonzero(compatible)
+    if hi.size == 0:
+        return SearchResult(HeadingOffset(0.0, np.zeros(3)), 0.0, 0)
+    pivot = H[np.unique(hi)].mean(axis=0)
+    n_steps = int(np.ceil(2 * np.pi / params.heading_step))
+    # Start at 0 and alternate ±, so that among equal scores the smallest heading wins.
+    steps = np.arange(n_steps)
+    signed = np.where(steps % 2 == 1, (steps + 1) // 2, -(steps // 2))
+    thetas = signed * (2 * np.pi / n_steps)
+    order = np.argsort(hi, kind="stable")
+    hi, oj = hi[order], oj[order]
+    first = np.concatenate([[0], np.flatnonzero(np.diff(hi)) + 1])
+    rel = (H[hi] - pivot)[:, :2]
+    target = (Ob[oj] - pivot)[:, :2]
+    best = (-1.0, 0.0, np.zeros(2))
+    two_w2 = 2.0 * params.kernel_width**2
+    for theta in thetas:
+        c, s = np.cos(theta), np.sin(theta)
+        rotated = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]])
+        proposals = target - rotated  # (P, 2): translation each pair proposes
+        diff = proposals[:, None, :] - proposals[None, :, :]  # (P_candidate, P_pair, 2)
+        agree = np.exp(-np.sum(diff**2, axis=2) / two_w2)
+        per_hand = np.maximum.reduceat(agree, first, axis=1)  # best object per hand event
+        scores = per_hand.sum(axis=1)
+        k = int(np.argmax(scores))
+        if scores[k] > best[0] + 1e-9:
+            best = (float(scores[k]), float(theta), proposals[k].copy())
+    score, theta, shift = best
+    members = np.exp(
+        -np.sum((target - _rotate(rel, theta) - shift) ** 2, axis=1) / two_w2
+    ) > np.exp(-0.5)
+    dz = float(np.median((Ob[oj] - H[hi])[members, 2])) if np.any(members) else 0.0
+    model = HeadingOffset.about(theta, pivot, np.array([shift[0], shift[1], dz]))
+    return SearchResult(model, score, int(hi.size))
+
+
+def _rotate(xy: FloatArray, theta: float) -> FloatArray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
+
+
+def cost_matrix(
+    predicted: FloatArray,
+    Ob: FloatArray,
+    kinds_ok: np.ndarray,
+    gaps: FloatArray,
+    params: RobustParams,
+) -> FloatArray:
+    """Combined spatial + temporal cost (n_h, n_o); ∞-like where the types disagree.
+
+    Parameters
+    ----------
+    predicted : (n_h, 3) where the model puts each hand POI, m.
+    """
+    d_s = np.linalg.norm(Ob[None, :, :] - predicted[:, None, :], axis=2)
+    cost = (d_s / params.kernel_width) ** 2 + (gaps / params.frame_period) ** 2
+    return np.where(kinds_ok, cost, INFEASIBLE)
+
+
+def assign(cost: FloatArray, gate: float) -> list[tuple[int, int]]:
+    """Minimum-cost one-to-one assignment where each side may stay unpaired at ``gate``.
+
+    The (n_h + n_o) square matrix ``[[C, gate·I'], [gate·I', 0]]`` (off-diagonal dummies
+    infeasible) is solved with ``scipy.optimize.linear_sum_assignment``.
+    """
+    n_h, n_o = cost.shape
+    if n_h == 0 or n_o == 0:
+        return []
+    big = INFEASIBLE
+    top_right = np.full((n_h, n_h), big)
+    np.fill_diagonal(top_right, gate)
+    bottom_left = np.full((n_o, n_o), big)
+    np.fill_diagonal(bottom_left, gate)
+    full = np.block([[np.minimum(cost, big), top_right], [bottom_left, np.zeros((n_o, n_h))]])
+    rows, cols = linear_sum_assignment(full)
+    return [
+        (int(r), int(c))
+        for r, c in zip(rows, cols, strict=True)
+        if r < n_h and c < n_o and cost[r, c] < gate
+    ]
