@@ -9,8 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-Mode = Literal["paper"]
-MODES: tuple[str, ...] = ("paper",)
+from pipeline.robust.params import RobustParams
+
+Mode = Literal["paper", "robust"]
+MODES: tuple[str, ...] = ("paper", "robust")
 
 PAPER_HAND_EPSILONS: tuple[float, ...] = (
     0.010, 0.012, 0.014, 0.016, 0.018, 0.020, 0.022, 0.024, 0.026, 0.028, 0.030,
@@ -64,9 +66,12 @@ class PipelineParams:
     k_f: float = 0.30
     k_g: float = 0.30
     kernel_sigma: float = 0.05  # m
-    registration_starts: int = 12
+    registration_starts: int = 9
+    registration_heading_span: float = 0.35  # rad
+    registration_max_shift: float = 0.15  # m
     object_pois: ObjectPoiParams = field(default_factory=ObjectPoiParams)
     hand_pois: HandPoiParams = field(default_factory=HandPoiParams)
+    robust: RobustParams = field(default_factory=RobustParams)  # mode "robust" only
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -76,6 +81,8 @@ class PipelineParams:
         _positive("k_d", self.k_d)
         _positive("kernel_sigma", self.kernel_sigma)
         _positive("registration_starts", self.registration_starts)
+        _positive("registration_heading_span", self.registration_heading_span)
+        _positive("registration_max_shift", self.registration_max_shift)
         for name in ("k_f", "k_g"):
             value = getattr(self, name)
             if not 0.0 <= value < 0.5:

@@ -179,3 +179,5 @@ class Correction:
     corrected: HandTrajectory
     warnings: list[str]
     mode: str
+    object_kinds: list[str] = field(default_factory=list)  # per object POI: "pick" | "place"
+    static_objects: list[int] = field(default_factory=list)  # ids judged not manipulated

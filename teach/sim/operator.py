@@ -95,7 +95,7 @@ class _Script:
 
     def reach(self, target: FloatArray, lift: float) -> None:
         distance = float(np.linalg.norm(target - self.position))
-        speed = self.rng.uniform(0.30, 0.45)  # m/s average, an unhurried demonstration
+        speed = self.rng.uniform(0.25, 0.40)  # m/s average: careful, the pinch must meet a 30 mm cube
         seconds = 0.6 + distance / speed
         n = max(2, round(seconds * RATE))
         path = _reach(self.position, target, n + 1, lift)[1:]
@@ -116,19 +116,28 @@ def _tremor(rng: np.random.Generator, n: int, amplitude: float) -> FloatArray:
     return amplitude * smooth[100 : 100 + n]
 
 
-def perform(plan: TaskPlan, rng: np.random.Generator, *, idle_between: float = 0.0) -> Demonstration:
+def perform(
+    plan: TaskPlan,
+    rng: np.random.Generator,
+    *,
+    idle_between: float = 0.0,
+    hesitate_carrying: bool = False,
+) -> Demonstration:
     """Play the scripted operator through ``plan``.
 
     ``idle_between`` adds that many seconds of rest at the rest pose between moves (for
-    long takes).
+    long takes). ``hesitate_carrying`` lets hesitations happen while a cube is held (the
+    Table I replicas keep them empty-handed: the paper's N_O shows no object pause).
     """
     script = _Script(rng, REST)
-    script.hold(rng.uniform(2.5, 4.0), "rest")
+    script.hold(rng.uniform(4.0, 6.0), "rest")
     current = {cube_id: p.copy() for cube_id, p in plan.cubes.items()}
-    # Hesitations happen at random transfers, in mid-air.
+    # Hesitations happen in mid-air at random transfers: on the way to a pick only (empty
+    # hand) unless ``hesitate_carrying``, when a held cube also pauses in view.
     n_transfers = 2 * len(plan.moves)
+    allowed = np.arange(n_transfers) if hesitate_carrying else np.arange(0, n_transfers, 2)
     slots = set(
-        int(i) for i in rng.choice(n_transfers, size=min(plan.extra_pauses, n_transfers), replace=False)
+        int(i) for i in rng.choice(allowed, size=min(plan.extra_pauses, allowed.size), replace=False)
     )
     extra_left = plan.extra_pauses - len(slots)
     # (time index of the press/release, kind, cube)
@@ -144,11 +153,16 @@ def perform(plan: TaskPlan, rng: np.random.Generator, *, idle_between: float = 0
                 script.hold(rng.uniform(1.0, 1.8), "hesitation")
             transfer += 1
             script.reach(goal, lift=rng.uniform(0.08, 0.14))
-            dwell = rng.uniform(1.0, 2.0)
+            dwell = rng.uniform(1.5, 3.0)  # aligning the pinch on the cube, closing or opening it
             start = script.now
             script.hold(dwell, "event")
             t_mark = start + dwell * rng.uniform(0.35, 0.6)
             marks.append((round(t_mark * RATE), kind, move.cube_id, goal.copy()))
+            if kind == "place":
+                # Having let go, the operator lifts the tool off the cube and draws it back.
+                back = (REST - goal) * np.array([1.0, 1.0, 0.0])
+                back = 0.12 * back / max(float(np.linalg.norm(back)), 1e-9)
+                script.reach(goal + back + np.array([0.0, 0.0, rng.uniform(0.08, 0.12)]), lift=0.0)
         current[move.cube_id] = move.target.copy()
         if idle_between > 0:
             script.reach(REST, lift=0.08)
@@ -157,7 +171,7 @@ def perform(plan: TaskPlan, rng: np.random.Generator, *, idle_between: float = 0
         script.reach(REST + np.array([0.0, 0.1, 0.15]), lift=0.03)
         script.hold(rng.uniform(1.0, 1.8), "hesitation")
     script.reach(REST, lift=0.08)
-    script.hold(rng.uniform(2.5, 4.0), "rest")
+    script.hold(rng.uniform(4.0, 6.0), "rest")
 
     tip = script.path()
     n = tip.shape[0]

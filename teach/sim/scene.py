@@ -96,12 +96,15 @@ def plan_moves(
     *,
     spacing: float = MIN_CUBE_SPACING,
     min_move: float = 0.10,
+    fresh_spots: bool = True,
 ) -> TaskPlan:
     """Draw a layout and a move order.
 
     ``move_counts[i]`` is how many times cube ``i`` is moved (cubes beyond the list stay
     still). Each target is at least ``spacing`` from every cube's current and planned
-    spot and at least ``min_move`` from where the cube lies.
+    spot and at least ``min_move`` from where the cube lies; with ``fresh_spots`` also
+    ``spacing`` from every spot a cube has occupied before (no cube is put back where one
+    stood).
     """
     ids = [int(i) for i in rng.choice(np.arange(1, 50), size=n_objects, replace=False)]
     cubes: dict[int, FloatArray] = {}
@@ -117,16 +120,18 @@ def plan_moves(
         order.append(pick)
         remaining.remove(pick)
     current = dict(cubes)
+    used: list[FloatArray] = list(cubes.values())
     moves: list[Move] = []
     for cube_id in order:
         for _ in range(10_000):
             others = [p for c, p in current.items() if c != cube_id]
-            target = _free_spot(rng, others, spacing)
+            target = _free_spot(rng, others + used if fresh_spots else others, spacing)
             far_enough = np.linalg.norm(target[:2] - current[cube_id][:2]) >= max(min_move, spacing)
             if far_enough:
                 break
         moves.append(Move(cube_id=cube_id, target=target))
         current[cube_id] = target
+        used.append(target)
     return TaskPlan(cubes=cubes, moves=moves, extra_pauses=extra_pauses, min_move=min_move)
 
 

@@ -37,7 +37,8 @@ class NoiseModel:
     camera_rate: float = 10.0  # Hz
     camera_bias: float = 0.005  # m rms per horizontal axis, per resting place
     camera_bias_z: float = 0.003  # m rms, vertical
-    camera_jitter: float = 0.0007  # m rms per axis
+    camera_jitter: float = 0.0003  # m rms per axis (static marker, static camera: sub-pixel corners)
+    camera_clock_jitter: float = 0.005  # s rms, timestamp noise of a regular frame clock
     camera_miss: float = 0.08  # probability a visible cube is not detected in a frame
     occlusion_radius: float = 0.06  # m, tool closer than this horizontally hides a cube
     carried_seen: float = 0.3  # probability a carried cube is detected in a frame
@@ -121,12 +122,9 @@ def camera_observations(
 ) -> ObjectObservations:
     """Cube detections at about ``noise.camera_rate`` with occlusion and per-rest bias."""
     period = 1.0 / noise.camera_rate
-    times: list[float] = []
-    t = rng.uniform(0.0, period)
-    while t < demo.duration:
-        times.append(t)
-        t += period * rng.uniform(0.8, 1.2)
-    frame_t = np.array(times)
+    frame_t = np.arange(rng.uniform(0.0, period), demo.duration, period)
+    frame_t = np.sort(frame_t + rng.normal(0, noise.camera_clock_jitter, frame_t.shape))
+    frame_t = frame_t[(frame_t >= 0) & (frame_t <= demo.duration)]
     index = np.clip(np.round(frame_t * (len(demo.t) - 1) / demo.duration).astype(int), 0, len(demo.t) - 1)
     out_t: list[FloatArray] = []
     out_id: list[np.ndarray] = []

@@ -1,0 +1,344 @@
+"""How far to trust a correction: per-pair residuals and confidence, and a take verdict.
+
+Works on the :class:`~pipeline.types.Correction` of any mode: it re-reads the camera's
+evidence independently (each cube's resting spots, :mod:`pipeline.robust.rest_tracking`)
+and the trigger, and checks the correction against them.
+
+Checks, each giving a reason:
+
+- **unpaired event** — a trigger press or release that no pair covers: its position is
+  interpolated, not measured (``review``).
+- **off target** — at a press or release the corrected tool is farther than
+  ``event_tolerance`` (horizontally) from every cube the camera saw lying where and when
+  that event could act on it, or no such cube exists (``review``).
+- **residual above the camera's error** — a pair's correction ``δ = O − G(H)`` differs
+  from what its neighbours in time predict for it (leave-one-out interpolation of their
+  ``δ``) by more than ``consistency_tolerance``: after removing the slowly varying IMU
+  error, two pairs can only disagree by the camera's error on each (``review``).
+- **ambiguous assignment** — another cube the camera allows for the same event, of the
+  same type and in time, lies within ``ambiguity_margin`` of the chosen one's distance
+  from the predicted hand position (``review``).
+- **poor registration** — no pair, fewer than ``min_paired_share`` of the events paired,
+  or a global-model RMS residual above ``max_rms_residual`` (``redo``).
+
+Verdict: ``redo`` on poor registration or when more than half the events are off target
+or unpaired; ``review`` on any other reason; ``ok`` otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.robust.local import offset_knots, offsets_at
+from pipeline.robust.params import RobustParams
+from pipeline.robust.rest_tracking import ObjectEvent, track_rests
+from pipeline.types import Correction, FloatArray, ObjectObservations, TriggerSignal
+
+VERDICTS = ("ok", "review", "redo")
+
+
+@dataclass(frozen=True, kw_only=True)
+class QualityParams:
+    """Tolerances of :func:`assess`, from the sensors' facts.
+
+    Attributes
+    ----------
+    event_tolerance : m. Half a cube side: a corrected event farther than this from the
+        cube it acts on would put the pinch off the cube's centre by half its size.
+    consistency_tolerance : m. Twice the camera's largest error (2 × 18.8 mm): two correct
+        pairs' corrections differ by at most the error of each object POI.
+    ambiguity_margin : m. One cube side: two candidate cubes whose distances from the
+        predicted hand differ by less cannot be told apart by the IMU.
+    max_rms_residual : m. Twice the IMU's largest mean error (61.8 mm): a heading +
+        offset model leaving more is not a registration.
+    min_paired_share : 1. At least half of the events must be paired.
+    time_tolerance : s. As in :class:`~pipeline.robust.params.RobustParams`.
+    """
+
+    event_tolerance: float = 0.015  # m, CUBE_SIDE / 2
+    consistency_tolerance: float = 0.0376  # m, 2 * CAMERA_ERROR_MAX
+    ambiguity_margin: float = 0.030  # m, CUBE_SIDE
+    max_rms_residual: float = 0.124  # m, 2 * IMU_ERROR_MAX
+    min_paired_share: float = 0.5
+    time_tolerance: float = 0.3  # s, 3 camera frame periods
+
+    def __post_init__(self) -> None:
+        for name in (
+            "event_tolerance",
+            "consistency_tolerance",
+            "ambiguity_margin",
+            "max_rms_residual",
+            "time_tolerance",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"quality.{name} must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.min_paired_share <= 1.0:
+            raise ValueError(f"quality.min_paired_share must be in [0, 1], got {self.min_paired_share!r}")
+
+
+@dataclass(frozen=True)
+class PairQuality:
+    """One pair's residuals and confidence (0–1)."""
+
+    hand_index: int
+    object_index: int
+    t: float  # s, the pair's event time
+    residual: float  # m, 3-D, after the global model
+    local_residual: float  # m, horizontal, against its neighbours' correction (nan if alone)
+    ambiguous: bool
+    confidence: float
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {
+            "hand": self.hand_index,
+            "object": self.object_index,
+            "t": self.t,
+            "residual_m": self.residual,
+            "local_residual_m": None if np.isnan(self.local_residual) else self.local_residual,
+            "ambiguous": self.ambiguous,
+            "confidence": self.confidence,
+        }
+
+
+@dataclass(frozen=True)
+class EventCheck:
+    """A trigger change (or a paired POI without a trigger) against the camera."""
+
+    t: float
+    kind: str | None
+    paired: bool
+    distance: float  # m, horizontal, to the nearest cube it may act on (inf: none)
+    object_id: int | None
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {
+            "t": self.t,
+            "kind": self.kind,
+            "paired": self.paired,
+            "distance_m": None if np.isinf(self.distance) else self.distance,
+            "object_id": self.object_id,
+        }
+
+
+@dataclass(frozen=True)
+class Quality:
+    """The verdict of a take and the evidence for it."""
+
+    verdict: str
+    reasons: list[str]
+    pairs: list[PairQuality]
+    events: list[EventCheck]
+    rms_residual: float  # m
+    flags: list[str] = field(default_factory=list)  # the reason kinds, deduplicated
+
+    @property
+    def flagged(self) -> bool:
+        """True for ``review`` and ``redo``."""
+        return self.verdict != "ok"
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready dict (``correction.json``'s ``quality``)."""
+        return {
+            "verdict": self.verdict,
+            "reasons": list(self.reasons),
+            "flags": list(self.flags),
+            "rms_residual_m": self.rms_residual,
+            "pairs": [p.to_json() for p in self.pairs],
+            "events": [e.to_json() for e in self.events],
+        }
+
+    def summary(self) -> str:
+        """One line per reason, after the verdict."""
+        lines = [f"verdict: {self.verdict}"]
+        lines += [f"  - {reason}" for reason in self.reasons]
+        return "\n".join(lines)
+
+
+def _candidates(
+    t: float, kind: str | None, object_events: list[ObjectEvent], tolerance: float
+) -> list[ObjectEvent]:
+    out = []
+    for oe in object_events:
+        lo, hi = oe.window
+        if (kind is None or kind == oe.kind) and lo - tolerance <= t <= hi + tolerance:
+            out.append(oe)
+    return out
+
+
+def _position_at(correction: Correction, t: float) -> FloatArray:
+    traj = correction.corrected
+    return np.array([np.interp(t, traj.t, traj.p[:, k]) for k in range(3)])
+
+
+def _name(kind: str | None) -> str:
+    return {"pick": "press", "place": "release"}.get(kind or "", "pause")
+
+
+def assess(
+    correction: Correction,
+    objects: ObjectObservations,
+    trigger: TriggerSignal | None = None,
+    params: QualityParams | None = None,
+) -> Quality:
+    """Check ``correction`` against the camera's and the trigger's evidence.
+
+    Parameters
+    ----------
+    correction : the result of ``pipeline.correct`` (any mode).
+    objects : the camera detections the correction used.
+    trigger : the trigger changes, if the take has them (events are then the presses and
+        releases; without, the paired hand POIs).
+    params : tolerances (defaults from the sensors' facts).
+    """
+    qp = params or QualityParams()
+    rp = RobustParams(time_tolerance=qp.time_tolerance)
+    traj = correction.corrected
+    tracking = track_rests(objects, rp, float(traj.t[-1]))
+    H = correction.hand_pois
+    kinds = correction.object_kinds
+    reasons: list[str] = []
+    flags: set[str] = set()
+
+    def pair_time(h: int) -> float:
+        poi = H[h]
+        if trigger is not None:
+            change_t, _ = trigger.changes()
+            inside = change_t[(change_t >= poi.s) & (change_t <= poi.e)]
+            if inside.size:
+                return float(inside[0])
+        return 0.5 * (poi.s + poi.e)
+
+    # Events: the trigger's changes, or the paired hand POIs.
+    event_list: list[tuple[float, str | None]] = []
+    if trigger is not None:
+        change_t, pressed = trigger.changes()
+        for t, p in zip(change_t, pressed, strict=True):
+            if traj.t[0] <= t <= traj.t[-1]:
+                event_list.append((float(t), "pick" if bool(p) else "place"))
+    else:
+        for pair in correction.pairs:
+            kind = kinds[pair.object_index] if pair.object_index < len(kinds) else None
+            event_list.append((pair_time(pair.hand_index), kind))
+    tol = qp.time_tolerance
+    checks: list[EventCheck] = []
+    bad_events = 0
+    for t, kind in event_list:
+        paired = any(H[p.hand_index].s - tol <= t <= H[p.hand_index].e + tol for p in correction.pairs)
+        here = _position_at(correction, t)
+        cands = _candidates(t, kind, tracking.events, tol)
+        if cands:
+            d = [float(np.linalg.norm(oe.poi.P[:2] - here[:2])) for oe in cands]
+            k = int(np.argmin(d))
+            distance, object_id = d[k], cands[k].poi.object_id
+        else:
+            distance, object_id = float("inf"), None
+        checks.append(EventCheck(t, kind, paired, distance, object_id))
+        bad = False
+        if not paired:
+            reasons.append(f"unpaired event: {_name(kind)} at t={t:.2f} s has no pair")
+            flags.add("unpaired event")
+            bad = True
+        if not cands:
+            reasons.append(
+                f"off target: {_name(kind)} at t={t:.2f} s — the camera saw no cube "
+                "it could act on then"
+            )
+            flags.add("off target")
+            bad = True
+        elif distance > qp.event_tolerance:
+            reasons.append(
+                f"off target: {_name(kind)} at t={t:.2f} s is {distance * 1000:.0f} mm from "
+                f"cube {object_id}, where the camera saw it"
+            )
+            flags.add("off target")
+            bad = True
+        bad_events += bad
+
+    # Pairs: global residual, leave-one-out local residual, ambiguity, confidence.
+    pair_t = [pair_time(p.hand_index) for p in correction.pairs]
+    O_pairs = np.array([correction.object_pois[p.object_index].P for p in correction.pairs])
+    H_pairs = np.array([H[p.hand_index].P for p in correction.pairs])
+    O_pairs, H_pairs = O_pairs.reshape(-1, 3), H_pairs.reshape(-1, 3)
+    moved = correction.transform.apply(H_pairs) if H_pairs.size else H_pairs
+    deltas = O_pairs - moved
+    residuals = np.linalg.norm(deltas, axis=1)
+    rms = float(np.sqrt(np.mean(residuals**2))) if residuals.size else float("nan")
+    pair_checks: list[PairQuality] = []
+    for k, pair in enumerate(correction.pairs):
+        others = [j for j in range(len(correction.pairs)) if j != k]
+        if others:
+            knot_t, knot_d = offset_knots(
+                [(pair_t[j], pair_t[j]) for j in others], [deltas[j] for j in others]
+            )
+            predicted_delta = offsets_at(np.array([pair_t[k]]), knot_t, knot_d)[0]
+            local = float(np.linalg.norm((deltas[k] - predicted_delta)[:2]))
+        else:
+            predicted_delta = np.zeros(3)
+            local = float("nan")
+        predicted = moved[k] + predicted_delta
+        kind = kinds[pair.object_index] if pair.object_index < len(kinds) else None
+        spots: list[FloatArray] = []
+        for oe in _candidates(pair_t[k], kind, tracking.events, tol):
+            if all(np.linalg.norm(oe.poi.P[:2] - q[:2]) >= rp.rest_radius for q in spots):
+                spots.append(oe.poi.P)
+        dist = sorted(float(np.linalg.norm(q[:2] - predicted[:2])) for q in spots)
+        margin = dist[1] - dist[0] if len(dist) > 1 else float("inf")
+        ambiguous = margin < qp.ambiguity_margin
+        consistency = 1.0 if np.isnan(local) else float(
+            np.exp(-0.5 * (local / qp.consistency_tolerance) ** 2)
+        )
+        confidence = consistency * min(1.0, margin / qp.ambiguity_margin)
+        pair_checks.append(
+            PairQuality(
+                hand_index=pair.hand_index,
+                object_index=pair.object_index,
+                t=pair_t[k],
+                residual=float(residuals[k]),
+                local_residual=local,
+                ambiguous=ambiguous,
+                confidence=float(confidence),
+            )
+        )
+        who = f"cube {correction.object_pois[pair.object_index].object_id} at t={pair_t[k]:.2f} s"
+        if not np.isnan(local) and local > qp.consistency_tolerance:
+            reasons.append(
+                f"residual above the camera's error: {who} disagrees with its neighbours' "
+                f"correction by {local * 1000:.0f} mm"
+            )
+            flags.add("residual above the camera's error")
+        if ambiguous:
+            reasons.append(
+                f"ambiguous assignment: {who} — another cube is within "
+                f"{margin * 1000:.0f} mm of the same distance"
+            )
+            flags.add("ambiguous assignment")
+
+    poor = []
+    if not correction.pairs:
+        poor.append("no pair")
+    elif event_list and len(correction.pairs) < qp.min_paired_share * len(event_list):
+        poor.append(f"only {len(correction.pairs)} of {len(event_list)} events paired")
+    if residuals.size and rms > qp.max_rms_residual:
+        poor.append(f"RMS residual {rms * 1000:.0f} mm after the global model")
+    for text in poor:
+        reasons.append(f"poor registration: {text}")
+        flags.add("poor registration")
+    if poor or (event_list and bad_events > len(event_list) / 2):
+        verdict = "redo"
+    elif reasons:
+        verdict = "review"
+    else:
+        verdict = "ok"
+    return Quality(
+        verdict=verdict,
+        reasons=reasons,
+        pairs=pair_checks,
+        events=checks,
+        rms_residual=rms,
+        flags=sorted(flags),
+    )

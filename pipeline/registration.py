@@ -1,0 +1,95 @@
+"""Kernel-correlation registration of hand POIs onto object POIs (eq. 12–13).
+
+The inertial heading error is mainly about z, so the transform is ``Rz(θ)`` plus a
+translation ``T``; the cost is minus the sum of Gaussian kernel correlations between every
+object POI and every transformed hand POI (Tsin & Kanade 2004), minimised with
+``scipy.optimize.minimize`` from several heading starts (the cost is not convex).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pipeline.types import FloatArray, Registration
+
+
+def rz(theta: float) -> FloatArray:
+    """Rotation matrix about z by ``theta`` rad."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def kernel_correlation_cost(
+    x: FloatArray, O: FloatArray, H: FloatArray, sigma: float
+) -> tuple[float, FloatArray]:
+    """Eq. 12 with the Gaussian kernel of eq. 13, and its gradient in ``x = [θ, Tx, Ty, Tz]``.
+
+    Parameters
+    ----------
+    O : (N_O, 3) object POI positions. H : (N_H, 3) hand POI positions. sigma : kernel width, m.
+    """
+    theta, T = x[0], x[1:4]
+    R = rz(theta)
+    moved = H @ R.T + T
+    diff = O[:, None, :] - moved[None, :, :]  # (N_O, N_H, 3)
+    sq = np.sum(diff**2, axis=2)
+    norm = (2 * np.pi * sigma**2) ** (-3 / 2)
+    kc = norm * np.exp(-sq / (2 * sigma**2))
+    cost = -float(kc.sum())
+    # d(-kc)/d(moved) = -kc * diff / sigma^2 (moved enters with a minus sign in diff)
+    weight = (-kc / sigma**2)[:, :, None] * diff  # (N_O, N_H, 3) = d cost / d moved
+    d_moved = weight.sum(axis=0)  # (N_H, 3)
+    dR = np.array([[-np.sin(theta), -np.cos(theta), 0.0], [np.cos(theta), -np.sin(theta), 0.0],
+                   [0.0, 0.0, 0.0]])  # fmt: skip
+    d_theta = float(np.sum(d_moved * (H @ dR.T)))
+    grad = np.concatenate([[d_theta], d_moved.sum(axis=0)])
+    return cost, grad
+
+
+def register(
+    O: FloatArray,
+    H: FloatArray,
+    *,
+    sigma: float,
+    heading_span: float,
+    max_shift: float,
+    starts: int,
+    initial: Registration | None = None,
+) -> Registration:
+    """Best ``Rz(θ) + T`` mapping ``H`` onto ``O`` (eq. 12).
+
+    The search is bounded by what an inertial estimate can be wrong by: the heading by at
+    most ``heading_span`` (rad) and the hand POIs' centroid by at most ``max_shift`` (m)
+    per axis. Inside those bounds the cost is not convex, so L-BFGS-B starts from
+    ``starts`` headings spread over the span (and from ``initial`` when given); the
+    lowest cost wins. The rotation is parametrised about the centroid ``c`` of ``H``
+    (``Rz(θ)(H − c) + c + S``), which is the same transform with a better-scaled,
+    physically bounded translation ``S``; the result is returned as ``Rz(θ) H + T``.
+    """
+    if O.shape[0] == 0 or H.shape[0] == 0:
+        raise ValueError("registration needs at least one object and one hand POI")
+    c = H.mean(axis=0)
+    Hc = H - c
+
+    def cost(x: FloatArray) -> tuple[float, FloatArray]:
+        return kernel_correlation_cost(x, O - c, Hc, sigma)
+
+    candidates = [np.array([theta, 0.0, 0.0, 0.0]) for theta in
+                  np.linspace(-heading_span, heading_span, max(1, starts))]  # fmt: skip
+    if initial is not None:
+        shift = initial.T + rz(initial.theta) @ c - c
+        if abs(initial.theta) <= heading_span and np.all(np.abs(shift) <= max_shift):
+            candidates.append(np.concatenate([[initial.theta], shift]))
+    bounds = [(-heading_span, heading_span)] + [(-max_shift, max_shift)] * 3
+    best: Registration | None = None
+    for x0 in candidates:
+        result = minimize(cost, x0, jac=True, method="L-BFGS-B", bounds=bounds,
+                          options={"maxiter": 500})  # fmt: skip
+        theta = float(result.x[0])
+        T = c + np.asarray(result.x[1:4]) - rz(theta) @ c
+        candidate = Registration(theta=theta, T=T, cost=float(result.fun))
+        if best is None or candidate.cost < best.cost:
+            best = candidate
+    assert best is not None
+    return best
