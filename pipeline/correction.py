@@ -23,6 +23,7 @@ Readings of the paper where it is not explicit:
 
 from __future__ import annotations
 
+import itertools
 import warnings as pywarnings
 
 import numpy as np
@@ -90,7 +91,7 @@ def local_correction(
         knot_t.append(np.array([poi.s, poi.e]))
         knot_p.append(np.array([target, target]))
     # Motion parts between POIs: drop f samples after and g before (eq. 30).
-    for (_, left_end), (right_start, _) in zip(bounds[:-1], bounds[1:]):
+    for (_, left_end), (right_start, _) in itertools.pairwise(bounds):
         lo = -np.inf if left_end is None else left_end
         hi = np.inf if right_start is None else right_start
         part = np.nonzero((t > lo) & (t < hi))[0]

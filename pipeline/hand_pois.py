@@ -93,9 +93,7 @@ def post_treatment(pois: list[Poi], t_limit: float, d_limit: float) -> tuple[lis
             if a.e > b.s - t_limit + TIME_TOLERANCE:
                 distance = float(np.linalg.norm(a.P - b.P))
                 if distance < d_limit:
-                    pois[i : i + 2] = [
-                        Poi(s=min(a.s, b.s), P=(a.P + b.P) / 2, e=max(a.e, b.e))
-                    ]
+                    pois[i : i + 2] = [Poi(s=min(a.s, b.s), P=(a.P + b.P) / 2, e=max(a.e, b.e))]
                     changed = True
                     continue
                 pois[i], pois[i + 1] = separate(a, b, t_limit)

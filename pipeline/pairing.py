@@ -130,15 +130,23 @@ def select_pois(hand: list[Poi], objects: list[Poi], params: PipelineParams) -> 
         hand_mean = d.mean(axis=0)  # eq. 19
         worst = int(np.argmax(hand_mean))
         if hand_mean[worst] > params.k_d:
-            steps.append(EliminationStep("hand", hand_kept[worst], float(hand_mean[worst]), "above k_d"))
+            steps.append(
+                EliminationStep("hand", hand_kept[worst], float(hand_mean[worst]), "above k_d")
+            )
             del hand_kept[worst]
         elif len(hand_kept) > len(object_kept):
-            steps.append(EliminationStep("hand", hand_kept[worst], float(hand_mean[worst]), "more hand POIs"))
+            steps.append(
+                EliminationStep("hand", hand_kept[worst], float(hand_mean[worst]), "more hand POIs")
+            )
             del hand_kept[worst]
         elif len(object_kept) > len(hand_kept):
             object_mean = d.mean(axis=1)  # eq. 20
             worst_o = int(np.argmax(object_mean))
-            steps.append(EliminationStep("object", object_kept[worst_o], float(object_mean[worst_o]), "more object POIs"))
+            steps.append(
+                EliminationStep(
+                    "object", object_kept[worst_o], float(object_mean[worst_o]), "more object POIs"
+                )
+            )
             del object_kept[worst_o]
         else:
             break

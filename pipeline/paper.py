@@ -89,8 +89,7 @@ def correct_paper(
     ]
     corrected = local_correction(global_hand, H, targets, params.k_f, params.k_g)
     pairs = [
-        Pair(h, o, float(np.linalg.norm(O[o].P - transform.apply(H[h].P))))
-        for h, o in index_pairs
+        Pair(h, o, float(np.linalg.norm(O[o].P - transform.apply(H[h].P)))) for h, o in index_pairs
     ]
     object_pois_out: list[Poi] = O
     return Correction(

@@ -35,5 +35,7 @@ def fit_scaling(data: FloatArray) -> Scaling:
         raise ValueError(f"scaling needs points of shape (N, n) with N > 0, got {data.shape}")
     G = data.mean(axis=0)
     sigma = data.std(axis=0)
-    sigma = np.where(sigma > 0, sigma, 1.0)
+    # A spread at the level of rounding (a constant column) counts as none.
+    flat = sigma <= 1e-9 * np.maximum(1.0, np.abs(G))
+    sigma = np.where(flat, 1.0, sigma)
     return Scaling(G=G, sigma=sigma)

@@ -18,8 +18,11 @@ from teach.errors import TeachError
 
 # Sub-command name -> module. Add a line here to add a command.
 COMMANDS: dict[str, str] = {
+    "correct": "teach.commands.correct",
     "simulate": "teach.commands.simulate",
     "score": "teach.commands.score",
+    "plan": "teach.commands.plan",
+    "replay": "teach.commands.replay",
 }
 
 

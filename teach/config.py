@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from pipeline.params import PipelineParams
+from robot.config_robot import RobotConfig
 from teach.errors import ConfigError
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "config" / "default.toml"
@@ -24,6 +25,7 @@ DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "config" / "defau
 # Top-level table name -> the dataclass it is read into.
 SECTIONS: dict[str, type] = {
     "pipeline": PipelineParams,
+    "robot": RobotConfig,
 }
 
 T = TypeVar("T")

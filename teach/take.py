@@ -198,7 +198,9 @@ def write_all_or_nothing(writers: dict[Path, Callable[[IO[Any]], None]]) -> None
             Path(tmp).unlink(missing_ok=True)
 
 
-def csv_writer(columns: Sequence[str], data: FloatArray, fmt: str = "%.6f") -> Callable[[IO[Any]], None]:
+def csv_writer(
+    columns: Sequence[str], data: FloatArray, fmt: str = "%.6f"
+) -> Callable[[IO[Any]], None]:
     """A writer callable for :func:`write_all_or_nothing`: header, then ``data`` rows."""
 
     def write(handle: IO[Any]) -> None:

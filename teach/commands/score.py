@@ -27,9 +27,7 @@ def run(args: argparse.Namespace) -> int:
     corrected_path = args.dir / take_io.CORRECTED_FILE
     corrected = None
     if corrected_path.exists():
-        corrected = score_events(
-            take_io.read_hand_file(corrected_path), truth
-        )
+        corrected = score_events(take_io.read_hand_file(corrected_path), truth)
     table = Table(title=f"{args.dir}: event errors (horizontal, mm)")
     table.add_column("t (s)", justify="right")
     table.add_column("event")

@@ -95,7 +95,9 @@ class _Script:
 
     def reach(self, target: FloatArray, lift: float) -> None:
         distance = float(np.linalg.norm(target - self.position))
-        speed = self.rng.uniform(0.25, 0.40)  # m/s average: careful, the pinch must meet a 30 mm cube
+        speed = self.rng.uniform(
+            0.25, 0.40
+        )  # m/s average: careful, the pinch must meet a 30 mm cube
         seconds = 0.6 + distance / speed
         n = max(2, round(seconds * RATE))
         path = _reach(self.position, target, n + 1, lift)[1:]
@@ -137,7 +139,8 @@ def perform(
     n_transfers = 2 * len(plan.moves)
     allowed = np.arange(n_transfers) if hesitate_carrying else np.arange(0, n_transfers, 2)
     slots = set(
-        int(i) for i in rng.choice(allowed, size=min(plan.extra_pauses, allowed.size), replace=False)
+        int(i)
+        for i in rng.choice(allowed, size=min(plan.extra_pauses, allowed.size), replace=False)
     )
     extra_left = plan.extra_pauses - len(slots)
     # (time index of the press/release, kind, cube)
@@ -184,7 +187,7 @@ def perform(
     trigger_t = [0.0]
     trigger_pressed = [False]
     pick_index: dict[int, int] = {}
-    for index, kind, cube_id, goal in marks:
+    for index, kind, cube_id, _goal in marks:
         # The true cube position is where the tool tip is at the moment of the event.
         position = tip[index].copy()
         if kind == "pick":

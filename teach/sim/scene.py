@@ -78,9 +78,7 @@ class TaskPlan:
     min_move: float = 0.10  # m, shortest move allowed when drawing targets
 
 
-def _free_spot(
-    rng: np.random.Generator, occupied: list[FloatArray], spacing: float
-) -> FloatArray:
+def _free_spot(rng: np.random.Generator, occupied: list[FloatArray], spacing: float) -> FloatArray:
     for _ in range(10_000):
         p = np.array([rng.uniform(*TABLE_X), rng.uniform(*TABLE_Y), CUBE_Z])
         if all(np.linalg.norm(p[:2] - q[:2]) >= spacing for q in occupied):

@@ -37,7 +37,9 @@ class NoiseModel:
     camera_rate: float = 10.0  # Hz
     camera_bias: float = 0.005  # m rms per horizontal axis, per resting place
     camera_bias_z: float = 0.003  # m rms, vertical
-    camera_jitter: float = 0.0003  # m rms per axis (static marker, static camera: sub-pixel corners)
+    camera_jitter: float = (
+        0.0003  # m rms per axis (static marker, static camera: sub-pixel corners)
+    )
     camera_clock_jitter: float = 0.005  # s rms, timestamp noise of a regular frame clock
     camera_miss: float = 0.08  # probability a visible cube is not detected in a frame
     occlusion_radius: float = 0.06  # m, tool closer than this horizontally hides a cube
@@ -100,7 +102,9 @@ def imu_hand_estimate(
     offset = np.array([rng.normal(0, noise.imu_offset), rng.normal(0, noise.imu_offset), 0.0])
     rel = demo.tip - SHOULDER
     c, s = np.cos(heading), np.sin(heading)
-    rotated = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1], rel[:, 2]])
+    rotated = np.column_stack(
+        [c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1], rel[:, 2]]
+    )
     error = rotated - rel + offset
     error[:, 2] += noise.imu_tilt * _slow(rng, n, rate, 5.0) + rng.normal(0, noise.imu_tilt / 2)
     # Bring the take's mean error into the paper's range (keeping the error's shape).
@@ -125,7 +129,9 @@ def camera_observations(
     frame_t = np.arange(rng.uniform(0.0, period), demo.duration, period)
     frame_t = np.sort(frame_t + rng.normal(0, noise.camera_clock_jitter, frame_t.shape))
     frame_t = frame_t[(frame_t >= 0) & (frame_t <= demo.duration)]
-    index = np.clip(np.round(frame_t * (len(demo.t) - 1) / demo.duration).astype(int), 0, len(demo.t) - 1)
+    index = np.clip(
+        np.round(frame_t * (len(demo.t) - 1) / demo.duration).astype(int), 0, len(demo.t) - 1
+    )
     out_t: list[FloatArray] = []
     out_id: list[np.ndarray] = []
     out_p: list[FloatArray] = []
@@ -144,11 +150,15 @@ def camera_observations(
             ]
         )[segment]
         horizontal = np.linalg.norm(tip[:, :2] - position[:, :2], axis=1)
-        occluded = (horizontal < noise.occlusion_radius) & (tip[:, 2] > position[:, 2] - 0.01) & ~held
+        occluded = (
+            (horizontal < noise.occlusion_radius) & (tip[:, 2] > position[:, 2] - 0.01) & ~held
+        )
         seen = np.where(held, rng.random(len(index)) < noise.carried_seen, ~occluded)
         seen &= rng.random(len(index)) >= noise.camera_miss
-        measured = position + np.where(held[:, None], 0.0, bias) + rng.normal(
-            0, noise.camera_jitter, position.shape
+        measured = (
+            position
+            + np.where(held[:, None], 0.0, bias)
+            + rng.normal(0, noise.camera_jitter, position.shape)
         )
         out_t.append(frame_t[seen])
         out_id.append(np.full(int(seen.sum()), cube_id, dtype=np.int64))

@@ -73,13 +73,15 @@ def truth_json(sim: SimulatedTake) -> dict[str, Any]:
 
 
 def write_take(folder: Path, sim: SimulatedTake) -> None:
-    """Write ``hand.csv``, ``objects.csv``, ``trigger.csv``, ``truth.json`` and ``true_hand.csv``."""
+    """Write the take files, ``truth.json`` and the true path ``true_hand.csv``."""
     folder.mkdir(parents=True, exist_ok=True)
     take_io.write_hand(folder, sim.hand)
     take_io.write_objects(folder, sim.objects)
     take_io.write_trigger(folder, sim.trigger)
     take_io.write_hand(folder, HandTrajectory(t=sim.demo.t, p=sim.demo.tip), name="true_hand.csv")
-    take_io.write_all_or_nothing({folder / take_io.TRUTH_FILE: take_io.json_writer(truth_json(sim))})
+    take_io.write_all_or_nothing(
+        {folder / take_io.TRUTH_FILE: take_io.json_writer(truth_json(sim))}
+    )
 
 
 def read_truth(folder: Path) -> dict[str, Any]:
