@@ -1,0 +1,219 @@
+"""From a program to a checked robot trajectory: IK per waypoint, ruckig timing, safety.
+
+``plan_program`` solves every waypoint's pose (tool pointing down, the waypoint's yaw),
+each seeded by the previous solution so the arm stays on one branch; an unreachable
+waypoint is an :class:`~robot.errors.UnreachableError` naming it. It then adds a
+move-to-start from the robot's current joints and a retreat to the rest pose (both at the
+reduced start speed), times the whole sequence with :mod:`robot.timing`, computes the tool
+tip of every sample, and runs :func:`robot.safety.check_trajectory` — a plan that exists
+has passed it. Waypoints outside the workspace or below the table are refused before IK,
+naming the waypoint.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from pipeline.types import FloatArray
+from robot.config_robot import RobotConfig
+from robot.errors import SafetyError, SafetyReason
+from robot.kinematics import SawyerKinematics, tool_down
+from robot.program import Program
+from robot.safety import check_trajectory
+from robot.timing import JointLimits, JointWaypoint, time_path
+from robot.trajectory import PoiMark, RobotTrajectory
+
+
+@dataclass(frozen=True)
+class Reach:
+    """IK result of one program waypoint."""
+
+    label: str
+    q: FloatArray  # (7,) rad
+    position_error: float  # m
+    orientation_error: float  # rad
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A checked trajectory and what it took to make it."""
+
+    program: Program
+    trajectory: RobotTrajectory
+    reach: tuple[Reach, ...]
+    speed: float
+    planning_time: float  # s, wall clock
+
+    def summary(self, kinematics: SawyerKinematics) -> dict[str, Any]:
+        """Duration, joint speed use and reachability, JSON-ready."""
+        traj = self.trajectory
+        use = np.max(np.abs(traj.qd), axis=0) / kinematics.velocity
+        span = self.program.demonstration_span
+        move = _task_duration(traj)
+        return {
+            "speed_factor": self.speed,
+            "duration_s": round(traj.duration, 3),
+            "task_duration_s": round(move, 3),
+            "demonstration_span_s": round(span, 3),
+            "task_vs_demonstration": round(move / span, 3) if span > 0 else None,
+            "samples": len(traj),
+            "max_joint_speed_use": [round(float(u), 3) for u in use],
+            "waypoints": len(self.reach),
+            "reachable": len(self.reach),
+            "worst_position_error_m": max(r.position_error for r in self.reach),
+            "worst_orientation_error_deg": float(
+                np.degrees(max(r.orientation_error for r in self.reach))
+            ),
+            "planning_time_s": round(self.planning_time, 4),
+        }
+
+
+def _task_duration(traj: RobotTrajectory) -> float:
+    """From the first to the last pinch action, s (comparable with the demonstration's span)."""
+    if len(traj.pois) < 2:
+        return traj.duration
+    return float(traj.t[traj.pois[-1].sample] - traj.t[traj.pois[0].sample])
+
+
+def robot_limits(kinematics: SawyerKinematics, config: RobotConfig) -> JointLimits:
+    """Joint limits for planning: position limits less the safety margin, full speed."""
+    margin = config.safety.joint_margin
+    return JointLimits(
+        lower=kinematics.lower + margin,
+        upper=kinematics.upper - margin,
+        velocity=kinematics.velocity.copy(),
+        acceleration=np.asarray(config.timing.max_acceleration, dtype=np.float64),
+        jerk=np.asarray(config.timing.max_jerk, dtype=np.float64),
+    )
+
+
+def check_waypoints(program: Program, config: RobotConfig) -> None:
+    """Refuse a program whose waypoints leave the workspace box or go below the table.
+
+    The same rules as the trajectory check, applied first to the program's own points so
+    that the message names the waypoint (the trajectory check names the sample).
+    """
+    box = config.workspace
+    floor = config.table_z + config.table_margin
+    for wp in program.waypoints:
+        x, y, z = (float(v) for v in wp.position)
+        if z < floor:
+            raise SafetyError(
+                SafetyReason.BELOW_TABLE,
+                f"waypoint {wp.label}: tool tip z = {z:.4f} m below the table plus margin "
+                f"({floor:.4f} m)",
+            )
+        for axis, value, (lo, hi) in (("x", x, box.x), ("y", y, box.y), ("z", z, box.z)):
+            if not lo <= value <= hi:
+                raise SafetyError(
+                    SafetyReason.WORKSPACE,
+                    f"waypoint {wp.label}: tool tip {axis} = {value:.4f} m outside the "
+                    f"workspace box [{lo:.3f}, {hi:.3f}] m",
+                )
+
+
+def solve_waypoints(
+    program: Program, kinematics: SawyerKinematics, seed: FloatArray
+) -> tuple[Reach, ...]:
+    """IK of every waypoint in order, each seeded by the previous solution."""
+    out: list[Reach] = []
+    q = np.asarray(seed, dtype=np.float64)
+    for wp in program.waypoints:
+        rotation = tool_down(wp.yaw)
+        solution = kinematics.inverse(wp.position, rotation, q, label=wp.label)
+        q = solution.q
+        out.append(Reach(wp.label, q, solution.position_error, solution.orientation_error))
+    return tuple(out)
+
+
+def plan_program(
+    program: Program,
+    config: RobotConfig,
+    kinematics: SawyerKinematics,
+    current_q: FloatArray,
+    *,
+    speed: float | None = None,
+) -> Plan:
+    """Plan, time and check ``program`` from the robot's ``current_q``.
+
+    Parameters
+    ----------
+    program : Program
+    config : RobotConfig
+    kinematics : SawyerKinematics (its tool offset is the tool tip the program refers to)
+    current_q : (7,) rad, the robot's joints now (it is at rest)
+    speed : speed factor in (0, 1]; default ``config.timing.speed``
+
+    Raises
+    ------
+    UnreachableError, PlanningError, SafetyError
+    """
+    started = time.perf_counter()
+    tc = config.timing
+    factor = tc.speed if speed is None else float(speed)
+    if not 0 < factor <= 1:
+        raise ValueError(f"speed must be in (0, 1], got {factor}")
+    current = np.asarray(current_q, dtype=np.float64)
+    check_waypoints(program, config)
+    reach = solve_waypoints(program, kinematics, current)
+    joint_wps: list[JointWaypoint] = [
+        JointWaypoint(q=current, label="start (current joints)", stop=True)
+    ]
+    for i, (wp, r) in enumerate(zip(program.waypoints, reach)):
+        direction: Literal["next", "previous"] | None = None
+        if i > 0 and wp.kind == "approach":
+            direction = "next"  # vertical descent: velocity along it (straight segment)
+        elif i > 0 and wp.kind == "retreat":
+            direction = "previous"
+        joint_wps.append(
+            JointWaypoint(
+                q=r.q,
+                label=wp.label,
+                stop=wp.stop or i == 0,
+                hold=config.program.gripper_dwell if wp.gripper else 0.0,
+                gripper=wp.gripper,
+                direction=direction,
+                speed=tc.start_speed if i == 0 else 1.0,
+            )
+        )
+    rest = np.asarray(config.rest_pose, dtype=np.float64)
+    joint_wps[-1] = JointWaypoint(
+        q=joint_wps[-1].q,
+        label=joint_wps[-1].label,
+        stop=True,
+        hold=joint_wps[-1].hold,
+        gripper=joint_wps[-1].gripper,
+    )
+    joint_wps.append(JointWaypoint(q=rest, label="rest pose", stop=True, speed=tc.start_speed))
+    limits = robot_limits(kinematics, config).scaled(factor)
+    timed = time_path(joint_wps, limits, rate=tc.command_rate, via_fraction=tc.via_velocity)
+    tip, _ = kinematics.forward(timed.q)
+    stops = program.stops()
+    if len(stops) != len(timed.gripper_events):
+        raise AssertionError("every grasp/release waypoint yields one pinch event")
+    pois = tuple(
+        PoiMark(sample=e.sample, label=w.label, action=e.action, position=w.position.copy())
+        for e, w in zip(timed.gripper_events, stops)
+    )
+    trajectory = RobotTrajectory(
+        t=timed.t,
+        q=timed.q,
+        qd=timed.qd,
+        qdd=timed.qdd,
+        tip=tip,
+        gripper=timed.gripper,
+        pois=pois,
+        rate=tc.command_rate,
+    )
+    check_trajectory(trajectory, kinematics=kinematics, config=config, current_q=current)
+    return Plan(
+        program=program,
+        trajectory=trajectory,
+        reach=reach,
+        speed=factor,
+        planning_time=time.perf_counter() - started,
+    )
