@@ -90,7 +90,6 @@ class SawyerConfig:
     limb: str = "right"  # the Sawyer has one arm: joints right_j0..right_j6
     command_mode: CommandMode = "position"  # "position": POSITION_MODE with velocities;
     #                                         "trajectory": TRAJECTORY_MODE with pos/vel/acc
-    command_rate: float = 100.0  # Hz, JointCommand stream (SDK default; the trajectory's rate)
     command_timeout: float = 0.2  # s, published on joint_command_timeout: the controller holds
     #                               position when commands stop for this long
     approach_speed: float = 0.2  # rad/s, largest joint speed of the slow move to the first sample
@@ -100,7 +99,7 @@ class SawyerConfig:
     joint_state_timeout: float = 0.1  # s, abort when /robot/joint_states is silent this long
     enable_timeout: float = 5.0  # s, wait for /robot/state to report enabled
     connect_timeout: float = 5.0  # s, wait for the master and the first joint state
-    disable_after: bool = True  # disable the motors at the end of a replay (and after an abort)
+    disable_at_end: bool = False  # disable the motors after a replay (an abort always does)
     network: SawyerNetworkConfig = field(default_factory=SawyerNetworkConfig)
     gripper: SawyerGripperConfig = field(default_factory=SawyerGripperConfig)
     camera: SawyerCameraConfig = field(default_factory=SawyerCameraConfig)
@@ -116,7 +115,6 @@ class SawyerConfig:
                 f"got {self.command_mode!r}"
             )
         for name in (
-            "command_rate",
             "command_timeout",
             "approach_speed",
             "approach_tolerance",

@@ -1,0 +1,440 @@
+"""The Sawyer driver against the emulated Intera node, over a real ROS master on loopback.
+
+A module fixture starts ``rosmaster --core`` on a free 127.0.0.1 port (and stops it);
+each test starts the emulated node (``python -m robot.intera_emulator``) as its own
+process and reads its JSON report after stopping it. The driver runs in this process
+(rospy: one node per process, joined to this module's master) or, where a test kills or
+interrupts it, in a child process (``sawyer_drive.py``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from pipeline.types import HandTrajectory
+from robot.base import make_robot
+from robot.config_robot import RobotConfig
+from robot.config_sawyer import SawyerConfig, SawyerNetworkConfig
+from robot.errors import ExecutionError
+from robot.kinematics import SawyerKinematics
+from robot.planner import plan_program
+from robot.program import TaskEvent, build_program
+from robot.ros_env import ros_missing_reason
+from robot.sawyer import SawyerRobot
+from robot.trajectory import RobotTrajectory
+from teach.sim.takes import simulate_table_task
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent.parent
+START_TIMEOUT = 15.0  # s, for a child process to come up (2 cores, cold caches)
+
+pytestmark = pytest.mark.timeout(180)
+
+
+# ------------------------------------------------------------------------------ fixtures
+@dataclass
+class Master:
+    uri: str
+    env: dict[str, str]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _wait_port(port: int, proc: subprocess.Popen[Any], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"rosmaster exited with {proc.returncode}")
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise TimeoutError(f"rosmaster did not listen on port {port} within {timeout} s")
+
+
+def _stop(proc: subprocess.Popen[Any], sig: int = signal.SIGTERM) -> None:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
+@pytest.fixture(scope="module")
+def ros_master(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Master]:
+    """A real ROS master on a free loopback port; this process joins it as a node."""
+    reason = ros_missing_reason()
+    if reason is not None:
+        if os.environ.get("CI"):
+            pytest.fail(f"ROS 1 is required in CI: {reason}")
+        pytest.skip(f"ROS 1 not available: {reason}")
+    import rosgraph
+    import rospy
+
+    port = _free_port()
+    uri = f"http://127.0.0.1:{port}"
+    if rospy.core.is_initialized() and rosgraph.get_master_uri() != uri:
+        pytest.skip("this process already joined another ROS master")
+    home = tmp_path_factory.mktemp("ros_home")
+    env = {"ROS_MASTER_URI": uri, "ROS_IP": "127.0.0.1", "ROS_HOME": str(home)}
+    for key in ("ROS_HOSTNAME", "ROS_NAMESPACE"):
+        os.environ.pop(key, None)
+    os.environ.update(env)  # rospy of this process reads them at init_node
+    child_env = {k: v for k, v in os.environ.items() if k != "ROS_HOSTNAME"}
+    log = (home / "rosmaster.log").open("w")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import rosmaster; rosmaster.rosmaster_main()",
+            "--core",
+            "-p",
+            str(port),
+        ],
+        env=child_env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        _wait_port(port, proc, START_TIMEOUT)
+        rospy.init_node("teach_tests", argv=[], anonymous=True, disable_signals=True)
+        yield Master(uri=uri, env=child_env)
+    finally:
+        _stop(proc)
+        log.close()
+
+
+@dataclass
+class Emulator:
+    proc: subprocess.Popen[str]
+    report_path: Path
+    report: dict[str, Any] | None = None
+
+    def stop(self) -> dict[str, Any]:
+        if self.report is None:
+            _stop(self.proc)
+            self.report = json.loads(self.report_path.read_text())
+        return self.report
+
+
+@pytest.fixture
+def emulator(ros_master: Master, tmp_path: Path) -> Iterator[Callable[..., Emulator]]:
+    """Start the emulated Intera node with extra arguments; stopped after the test."""
+    started: list[Emulator] = []
+
+    def start(*args: str) -> Emulator:
+        report = tmp_path / f"emulator{len(started)}.json"
+        err = (tmp_path / f"emulator{len(started)}.err").open("w")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "robot.intera_emulator", "--report", str(report), *args],
+            env=ros_master.env,
+            cwd=REPO,
+            stdout=subprocess.PIPE,
+            stderr=err,
+            text=True,
+        )
+        em = Emulator(proc, report)
+        started.append(em)
+        assert proc.stdout is not None
+        ready, _, _ = select.select([proc.stdout], [], [], START_TIMEOUT)
+        line = proc.stdout.readline() if ready else ""
+        if "ready" not in line:
+            _stop(proc)
+            raise RuntimeError(f"emulator did not start: {line!r} {report.with_suffix('.err')}")
+        return em
+
+    yield start
+    for em in started:
+        if em.report is None:
+            _stop(em.proc)
+
+
+@dataclass(frozen=True)
+class PlannedTake:
+    trajectory: RobotTrajectory
+    world: Path  # cubes and targets for the emulator's mock world
+
+
+@pytest.fixture(scope="module")
+def planned_take(tmp_path_factory: pytest.TempPathFactory) -> PlannedTake:
+    """Table I task 1 (one cube), planned from the demonstration at speed 1 from rest."""
+    sim = simulate_table_task(1, seed=0)
+    config = RobotConfig()
+    kinematics = SawyerKinematics(config.tool_offset, config.ik)
+    events = [
+        TaskEvent(t=e.t, kind=e.kind, position=e.position, object_id=e.cube_id)
+        for e in sim.demo.events
+    ]
+    program = build_program(HandTrajectory(t=sim.demo.t, p=sim.demo.tip), events, config)
+    plan = plan_program(program, config, kinematics, np.asarray(config.rest_pose), speed=1.0)
+    targets = {int(k): v.tolist() for k, v in sim.plan.cubes.items()}
+    targets.update({m.cube_id: m.target.tolist() for m in sim.plan.moves})
+    world = tmp_path_factory.mktemp("world") / "world.json"
+    world.write_text(
+        json.dumps(
+            {"cubes": {k: v.tolist() for k, v in sim.plan.cubes.items()}, "targets": targets}
+        )
+    )
+    return PlannedTake(trajectory=plan.trajectory, world=world)
+
+
+def _sawyer(master: Master, lines: list[str] | None = None) -> SawyerRobot:
+    sawyer = SawyerConfig(network=SawyerNetworkConfig(master_uri=master.uri, ros_ip="127.0.0.1"))
+    out = (lambda s: lines.append(s)) if lines is not None else (lambda s: None)
+    robot = make_robot("sawyer", RobotConfig(), sawyer=sawyer, out=out)
+    assert isinstance(robot, SawyerRobot)
+    return robot
+
+
+def _save_trajectory(path: Path, trajectory: RobotTrajectory) -> None:
+    """Save with the driver script's own writer (the script is a file, not a package)."""
+    spec = importlib.util.spec_from_file_location("sawyer_drive", HERE / "sawyer_drive.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.save_trajectory(path, trajectory)
+
+
+def _accepted(report: dict[str, Any]) -> list[dict[str, Any]]:
+    return [c for c in report["commands"] if c["accepted"]]
+
+
+def _kinds(report: dict[str, Any]) -> list[str]:
+    return [e["kind"] for e in report["events"]]
+
+
+def _joint_state(timeout: float = 2.0) -> np.ndarray:
+    import rospy
+    from sensor_msgs.msg import JointState
+
+    msg = rospy.wait_for_message("/robot/joint_states", JointState, timeout=timeout)
+    return np.array(msg.position[:7])
+
+
+# ------------------------------------------------------------------------------ tests
+def test_planned_take_replays_through_the_driver(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
+) -> None:
+    traj = planned_take.trajectory
+    em = emulator("--world", str(planned_take.world))
+    lines: list[str] = []
+    with _sawyer(ros_master, lines) as robot:
+        result = robot.execute(traj)
+    report = em.stop()
+
+    commands = _accepted(report)
+    received = np.array([c["position"] for c in commands])
+    # The full stream arrived, in order: every trajectory sample, then the settle holds.
+    assert len(commands) >= len(traj)
+    np.testing.assert_allclose(received[: len(traj)], traj.q, atol=1e-12)
+    np.testing.assert_allclose(
+        received[len(traj) :], np.tile(traj.q[-1], (len(commands) - len(traj), 1)), atol=1e-12
+    )
+    # Rate from the header stamps the node received.
+    stamps = np.array([c["stamp"] for c in commands])
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert 95.0 <= rate <= 105.0, f"command rate {rate:.2f} Hz"
+    assert all(c["mode"] == 1 for c in commands)  # POSITION_MODE
+    # The arm ended where the trajectory ends; the pinch acted twice; the cube is on target.
+    np.testing.assert_allclose(report["final_q"], traj.q[-1], atol=1e-3)
+    np.testing.assert_allclose(result.final_q, traj.q[-1], atol=1e-3)
+    cube = report["world"]["cubes"][0]["id"]
+    actions = report["world"]["actions"]
+    assert [a.split(": ", 1)[1] for a in actions] == [
+        f"grasped cube {cube}",
+        f"released cube {cube}",
+    ]
+    assert len(result.gripper_actions) == 2
+    assert report["world"]["success"], report["world"]
+    assert _kinds(report)[0] == "enable"
+    assert "disable" not in _kinds(report)  # a finished replay leaves the arm holding
+    assert any(line.startswith("sawyer: streaming") for line in lines)
+
+
+def test_killed_command_stream_leaves_the_node_holding(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake, tmp_path: Path
+) -> None:
+    traj = planned_take.trajectory
+    path = tmp_path / "trajectory.npz"
+    _save_trajectory(path, traj)
+    em = emulator()
+    driver = subprocess.Popen(
+        [sys.executable, str(HERE / "sawyer_drive.py"), str(path), ros_master.uri],
+        env=ros_master.env,
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert driver.stdout is not None
+        ready, _, _ = select.select([driver.stdout], [], [], START_TIMEOUT)
+        assert ready and driver.stdout.readline().startswith("sawyer: streaming")
+        time.sleep(1.5)  # mid-way through a 10 s trajectory
+        driver.kill()
+        driver.wait(5)
+    finally:
+        _stop(driver, signal.SIGKILL)
+    time.sleep(0.5)  # > the 0.2 s command timeout
+    first = _joint_state()
+    time.sleep(0.3)
+    second = _joint_state()
+    report = em.stop()
+
+    np.testing.assert_allclose(first, second, atol=1e-9)  # holding still
+    assert np.max(np.abs(second - traj.q[-1])) > 0.05  # ... not at the end
+    commands = _accepted(report)
+    assert 50 < len(commands) < len(traj)
+    assert "timeout_hold" in _kinds(report)
+    assert report["enabled"] and report["holding"]
+    hold = next(e for e in report["events"] if e["kind"] == "timeout_hold")
+    np.testing.assert_allclose(hold["q"], report["final_q"], atol=1e-5)
+
+
+def test_planted_tracking_error_aborts_and_says_why(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
+) -> None:
+    traj = planned_take.trajectory
+    # Stall the joint that moves most between 0.5 s and 1.5 s into the stream.
+    i0, i1 = int(0.5 * traj.rate), int(1.5 * traj.rate)
+    joint = int(np.argmax(np.abs(traj.q[i1] - traj.q[i0])))
+    assert abs(traj.q[i1, joint] - traj.q[i0, joint]) > 0.3  # so the stall shows within 1 s
+    em = emulator("--stall", f"{joint}@0.5")
+    lines: list[str] = []
+    with _sawyer(ros_master, lines) as robot, pytest.raises(ExecutionError) as caught:
+        robot.execute(traj)
+    report = em.stop()
+
+    message = str(caught.value)
+    assert "tracking error" in message and f"right_j{joint}" in message and "0.15 rad" in message
+    assert "motors disabled" in message
+    kinds = _kinds(report)
+    assert kinds.index("stall") < kinds.index("disable")
+    assert not report["enabled"]
+    # The last commands before the disable hold the measured joints.
+    last = _accepted(report)[-1]
+    disable = next(e for e in report["events"] if e["kind"] == "disable")
+    np.testing.assert_allclose(last["position"], disable["q"], atol=0.02)
+    assert any("replay aborted: tracking error" in line for line in lines)
+
+
+def test_estop_during_replay_aborts(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
+) -> None:
+    import rospy
+    from std_msgs.msg import Empty
+
+    em = emulator()
+    stop = rospy.Publisher("/robot/set_super_stop", Empty, queue_size=1)
+    timer = threading.Timer(1.0, lambda: stop.publish(Empty()))
+    try:
+        with _sawyer(ros_master) as robot, pytest.raises(ExecutionError, match="e-stopped"):
+            deadline = time.monotonic() + 5
+            while stop.get_num_connections() == 0 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            timer.start()
+            robot.execute(planned_take.trajectory)
+    finally:
+        timer.cancel()
+        stop.unregister()
+    report = em.stop()
+    assert "estop" in _kinds(report) and report["stopped"]
+
+
+def test_silent_joint_states_abort(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
+) -> None:
+    em = emulator("--mute-after", "0.5")
+    with (
+        _sawyer(ros_master) as robot,
+        pytest.raises(ExecutionError, match="no /robot/joint_states"),
+    ):
+        robot.execute(planned_take.trajectory)
+    report = em.stop()
+    assert _kinds(report).index("mute") < _kinds(report).index("disable")
+
+
+def test_ctrl_c_holds_and_disables(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake, tmp_path: Path
+) -> None:
+    path = tmp_path / "trajectory.npz"
+    _save_trajectory(path, planned_take.trajectory)
+    em = emulator()
+    driver = subprocess.Popen(
+        [sys.executable, str(HERE / "sawyer_drive.py"), str(path), ros_master.uri],
+        env=ros_master.env,
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert driver.stdout is not None
+        ready, _, _ = select.select([driver.stdout], [], [], START_TIMEOUT)
+        assert ready and driver.stdout.readline().startswith("sawyer: streaming")
+        time.sleep(1.0)
+        driver.send_signal(signal.SIGINT)
+        out, _ = driver.communicate(timeout=10)
+    finally:
+        _stop(driver, signal.SIGKILL)
+    report = em.stop()
+
+    assert driver.returncode == 2
+    assert "interrupted (Ctrl-C)" in out and "motors disabled" in out
+    assert "disable" in _kinds(report) and not report["enabled"]
+    assert len(_accepted(report)) < len(planned_take.trajectory)
+
+
+def test_dry_run_publishes_nothing(
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
+) -> None:
+    em = emulator()
+    lines: list[str] = []
+    with _sawyer(ros_master, lines) as robot:
+        text = robot.dry_run(planned_take.trajectory)
+    report = em.stop()
+
+    assert report["commands"] == [] and report["events"] == []
+    assert text.startswith("dry run: nothing is sent to the robot")
+    assert f"replay: {len(planned_take.trajectory)} JointCommand" in text
+    assert "approach: none" in text
+    assert text.count("gripper:") == 3  # initial open, close at the pick, open at the place
+    assert lines == [text]
+
+
+def test_gripper_is_driven_through_its_io_interface(
+    ros_master: Master, emulator: Callable[..., Emulator]
+) -> None:
+    em = emulator()
+    with _sawyer(ros_master) as robot:
+        robot.set_gripper(True)
+        closed_after_close = robot.gripper_closed
+        robot.set_gripper(False)
+        time.sleep(0.25)  # one IO state period
+        closed_after_open = robot.gripper_closed
+    report = em.stop()
+
+    assert closed_after_close and not closed_after_open
+    values = [e["position_m"] for e in report["events"] if e["kind"] == "gripper"]
+    assert values == [0.0, 0.041667]
