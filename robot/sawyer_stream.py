@@ -105,7 +105,9 @@ def min_jerk_move(q_from: ArrayLike, q_to: ArrayLike, peak_speed: float, rate: f
     m = max(2, math.ceil(duration * rate) + 1)
     tau = np.linspace(0.0, 1.0, m)
     s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    return a[None, :] + s[:, None] * (b - a)[None, :]
+    move = a[None, :] + s[:, None] * (b - a)[None, :]
+    move[-1] = b  # exactly (a + (b - a) can round)
+    return move
 
 
 def _derivative(values: FloatArray, dt: float) -> FloatArray:

@@ -1,0 +1,142 @@
+"""The Sawyer driver's command stream, abort rules and dry-run text, without ROS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robot.config_sawyer import SawyerConfig
+from robot.sawyer_stream import (
+    MIN_APPROACH_TIME,
+    RobotStatus,
+    abort_reason,
+    describe,
+    min_jerk_move,
+    plan_stream,
+)
+
+RATE = 100.0
+CONFIG = SawyerConfig()
+
+
+def _trajectory(n: int = 200) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    t = np.arange(n) / RATE
+    q = np.zeros((n, 7)) + 0.1
+    q[:, 1] += 0.3 * np.sin(np.pi * t / t[-1]) ** 2
+    gripper = ((t > 0.5) & (t < 1.5)).astype(float)
+    return t, q, gripper
+
+
+def _status(**overrides: object) -> RobotStatus:
+    values: dict[str, object] = dict(
+        enabled=True, stopped=False, estop_button=0, estop_source=0, joint_state_age=0.01,
+        q=np.zeros(7),
+    )  # fmt: skip
+    values.update(overrides)
+    return RobotStatus(**values)  # type: ignore[arg-type]
+
+
+joints = st.lists(st.floats(-2.5, 2.5), min_size=7, max_size=7).map(np.array)
+
+
+@settings(max_examples=60, deadline=None)
+@given(q_from=joints, q_to=joints, speed=st.floats(0.05, 0.5))
+def test_min_jerk_move_is_slow_and_ends_at_rest(
+    q_from: np.ndarray, q_to: np.ndarray, speed: float
+) -> None:
+    move = min_jerk_move(q_from, q_to, speed, RATE)
+    np.testing.assert_allclose(move[0], q_from, atol=1e-12)
+    np.testing.assert_array_equal(move[-1], q_to)
+    velocity = np.diff(move, axis=0) * RATE
+    assert np.max(np.abs(velocity)) <= speed * 1.001
+    assert (move.shape[0] - 1) / RATE >= MIN_APPROACH_TIME - 1e-9
+    np.testing.assert_allclose(velocity[0], 0.0, atol=speed * 0.01)
+    np.testing.assert_allclose(velocity[-1], 0.0, atol=speed * 0.01)
+
+
+def test_no_approach_when_the_robot_is_at_the_start() -> None:
+    t, q, g = _trajectory()
+    stream = plan_stream(t, q, g, q[0] + 0.005, CONFIG, RATE)
+    assert stream.approach == 0 and stream.n == len(t)
+    np.testing.assert_array_equal(stream.q, q)
+
+
+def test_approach_leads_to_the_first_sample_then_the_trajectory_follows() -> None:
+    t, q, g = _trajectory()
+    start = q[0] + np.array([0.3, -0.2, 0.0, 0.1, 0.0, 0.0, 0.05])
+    stream = plan_stream(t, q, g, start, CONFIG, RATE)
+    assert stream.approach > 0
+    np.testing.assert_allclose(stream.q[0], start)
+    np.testing.assert_array_equal(stream.q[stream.approach :], q)
+    assert np.max(np.abs(stream.qd[: stream.approach])) <= CONFIG.approach_speed * 1.001
+    np.testing.assert_allclose(np.diff(stream.t), 1 / RATE)
+    assert not stream.gripper[: stream.approach].any()
+
+
+def test_gripper_changes_are_found_at_their_samples() -> None:
+    t, q, g = _trajectory()
+    stream = plan_stream(t, q, g, None, CONFIG, RATE)
+    closes = [c.index for c in stream.changes if c.closed]
+    opens = [c.index for c in stream.changes[1:] if not c.closed]
+    assert stream.changes[0].index == 0 and not stream.changes[0].closed
+    assert closes == [int(np.argmax(g > 0.5))]
+    assert opens == [int(np.argmax((g < 0.5) & (t > 0.5)))]
+
+
+def test_given_velocities_are_sent_unchanged() -> None:
+    t, q, g = _trajectory()
+    qd = np.full_like(q, 0.25)
+    qdd = np.full_like(q, -1.0)
+    stream = plan_stream(t, q, g, None, CONFIG, RATE, qd=qd, qdd=qdd)
+    np.testing.assert_array_equal(stream.qd, qd)
+    np.testing.assert_array_equal(stream.qdd, qdd)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda t, q, g: (t * 2, q, g), "must be 10.0 ms apart"),
+        (lambda t, q, g: (t, q[:, :6], g), r"q must have shape \(200, 7\)"),
+        (lambda t, q, g: (t, q, g[:-1]), "gripper must have shape"),
+        (lambda t, q, g: (t[:0], q[:0], g[:0]), "non-empty"),
+    ],
+)
+def test_malformed_trajectories_are_refused(change: object, message: str) -> None:
+    t, q, g = change(*_trajectory())  # type: ignore[operator]
+    with pytest.raises(ValueError, match=message):
+        plan_stream(t, q, g, None, CONFIG, RATE)
+
+
+def test_abort_rules_in_order() -> None:
+    q = np.zeros(7)
+    assert abort_reason(_status(), q, CONFIG) is None
+    assert "e-stopped (source: the e-stop button)" in str(
+        abort_reason(_status(stopped=True, enabled=False, estop_source=1), q, CONFIG)
+    )
+    assert abort_reason(_status(enabled=False), q, CONFIG) == "robot disabled"
+    silent = abort_reason(_status(joint_state_age=0.35), q, CONFIG)
+    assert silent is not None and silent.startswith("no /robot/joint_states for 0.350 s")
+    off = q.copy()
+    off[4] = 0.2
+    reason = abort_reason(_status(), off, CONFIG)
+    assert reason == "tracking error 0.200 rad on right_j4 exceeds 0.15 rad"
+    off[4] = 0.149
+    assert abort_reason(_status(), off, CONFIG) is None
+
+
+def test_dry_run_text_names_topics_mode_and_gripper() -> None:
+    t, q, g = _trajectory()
+    stream = plan_stream(t, q, g, q[0] + 0.2, CONFIG, RATE)
+    text = describe(stream, CONFIG, {"ROS_MASTER_URI": "http://sawyer.local:11311"}, True)
+    assert text.splitlines()[0] == "dry run: nothing is sent to the robot"
+    assert "ROS_MASTER_URI=http://sawyer.local:11311" in text
+    assert f"approach: {stream.approach} commands" in text
+    assert "replay: 200 JointCommand on /robot/limb/right/joint_command at 100 Hz" in text
+    assert "POSITION_MODE (1) with velocities" in text
+    assert text.count("on /io/end_effector/right_gripper/command") == 3
+    trajectory_mode = SawyerConfig(command_mode="trajectory")
+    assert "TRAJECTORY_MODE (4)" in describe(stream, trajectory_mode, {}, True)
+    unknown = describe(plan_stream(t, q, g, None, CONFIG, RATE), CONFIG, {}, False)
+    assert "approach: unknown (no robot connected" in unknown
