@@ -13,6 +13,7 @@ Intera over ROS 1) is registered for the Sawyer driver.
 from __future__ import annotations
 
 import importlib
+import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +34,14 @@ BACKENDS: dict[str, tuple[str, str]] = {
     "mock": ("robot.mock", "MockSawyer"),
     "sawyer": ("robot.sawyer", "SawyerRobot"),
 }
+
+
+_CONNECTED: weakref.WeakSet[Robot] = weakref.WeakSet()
+
+
+def open_robots() -> list[Robot]:
+    """Robots connected now (for leak checks in tests)."""
+    return list(_CONNECTED)
 
 
 @dataclass(frozen=True)
@@ -107,6 +116,7 @@ class Robot(ABC):
             raise RobotConnectionError(f"{self.name}: already connected")
         self._connect()
         self._connected = True
+        _CONNECTED.add(self)
 
     def disconnect(self) -> None:
         """Disconnect; does nothing when not connected."""
@@ -116,6 +126,7 @@ class Robot(ABC):
             self._disconnect()
         finally:
             self._connected = False
+            _CONNECTED.discard(self)
 
     @property
     def is_connected(self) -> bool:

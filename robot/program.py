@@ -63,9 +63,12 @@ class TaskEvent:
     yaw: float | None = None
 
     def describe(self, index: int) -> str:
-        """``"pick 1 (cube 7)"`` — 1-based, for labels and messages."""
+        """``"pick 2 (cube 7)"`` for event ``index`` (0-based) of an alternating sequence.
+
+        The number is the move's: events 2 and 3 are pick 2 and place 2.
+        """
         cube = "" if self.object_id is None else f" (cube {self.object_id})"
-        return f"{self.kind} {index + 1}{cube}"
+        return f"{self.kind} {index // 2 + 1}{cube}"
 
 
 @dataclass(frozen=True)

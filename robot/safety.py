@@ -8,9 +8,10 @@ sample — it never clips or repairs:
 2. time strictly increasing, at the command rate;
 3. first sample close to the robot's current joints;
 4. joint positions inside the limits shrunk by a margin;
-5. no jump: no position step larger than the velocity limit allows in one period;
-6. commanded velocities, accelerations, and jerk (from consecutive accelerations) within
-   the Sawyer's velocity limits and the configured acceleration/jerk limits;
+5. commanded velocities within the Sawyer's velocity limits;
+6. no jump: no position step larger than the velocity limit allows in one period;
+   commanded accelerations, and jerk (from consecutive accelerations), within the
+   configured acceleration/jerk limits;
 7. tool tip (forward kinematics of the commanded joints, not the file's x, y, z) inside
    the workspace box and above the table plus the margin;
 8. pinch values 0/1, changing only while the robot is at rest, and at every change the
@@ -122,6 +123,14 @@ def check_trajectory(
         )
 
     vmax = kinematics.velocity
+    hit = _first(np.abs(qd) > vmax * tol)
+    if hit is not None:
+        i, j = hit
+        raise SafetyError(
+            SafetyReason.JOINT_VELOCITY,
+            f"{JOINT[j]} velocity {qd[i, j]:.4f} rad/s beyond the limit {vmax[j]:.4f} rad/s",
+            sample=i,
+        )
     step = np.abs(np.diff(q, axis=0))
     hit = _first(step > vmax * period * tol)
     if hit is not None:
@@ -131,14 +140,6 @@ def check_trajectory(
             f"{JOINT[j]} moves {step[i, j]:.4f} rad in one period; the velocity limit allows "
             f"{vmax[j] * period:.4f} rad",
             sample=i + 1,
-        )
-    hit = _first(np.abs(qd) > vmax * tol)
-    if hit is not None:
-        i, j = hit
-        raise SafetyError(
-            SafetyReason.JOINT_VELOCITY,
-            f"{JOINT[j]} velocity {qd[i, j]:.4f} rad/s beyond the limit {vmax[j]:.4f} rad/s",
-            sample=i,
         )
     amax = np.asarray(config.timing.max_acceleration)
     hit = _first(np.abs(qdd) > amax * tol)

@@ -8,7 +8,9 @@ state to state between consecutive waypoints, each segment an offline
 Velocities at via-points are estimated from the path (finite differences over nominal
 segment durations), zeroed per joint where that joint turns back, bounded so that each
 joint could still stop within the neighbouring segments, and shrunk (then zeroed) when a
-segment would overshoot its end points: no oscillation, even at speed 1. At a point
+segment would overshoot its end points — and if the overshoot comes from the arrival
+velocity at the previous point, that one is shrunk and its segment redone: no
+oscillation, even at speed 1. At a point
 marked ``along_next`` / ``along_previous`` (the vertical approach and retreat) the
 velocity is parallel to that segment, so ruckig's phase synchronisation keeps the
 segment a straight line in joint space.
@@ -256,24 +258,38 @@ def time_path(
     velocities = via_velocities(points, waypoints, limits, via_fraction)
     seg = _Segmenter(rate, limits.lower, limits.upper)
     dt = seg.dt
+    m = len(waypoints)
+    segments: list[Trajectory | None] = [None] * m  # segments[k]: waypoint k-1 → k
+    shrinks = np.zeros(m, dtype=int)  # halvings applied to each waypoint's velocity
+    k = 1
+    while k < m:
+        wp = waypoints[k]
+        seg_limits = limits.scaled(wp.speed) if wp.speed != 1.0 else limits
+        q0, q1 = points[k - 1], points[k]
+        traj = seg.solve(q0, velocities[k - 1], q1, velocities[k], seg_limits, wp.label)
+        while _overshoots(traj, q0, q1) and np.any(velocities[k] != 0):
+            shrinks[k] += 1
+            velocities[k] = 0.0 if shrinks[k] > SHRINK_STEPS else velocities[k] * 0.5
+            traj = seg.solve(q0, velocities[k - 1], q1, velocities[k], seg_limits, wp.label)
+        if _overshoots(traj, q0, q1) and np.any(velocities[k - 1] != 0):
+            # The arrival velocity at k-1 carries the joint past k: slow k-1, redo its segment.
+            shrinks[k - 1] += 1
+            velocities[k - 1] = 0.0 if shrinks[k - 1] > SHRINK_STEPS else velocities[k - 1] * 0.5
+            k -= 1
+            continue
+        segments[k] = traj
+        k += 1
     chunks_q: list[FloatArray] = [points[:1]]
     chunks_v: list[FloatArray] = [np.zeros((1, 7))]
     chunks_a: list[FloatArray] = [np.zeros((1, 7))]
     arrivals = [0]
     gripper_events: list[GripperEvent] = []
     n = 1
-    state_v = np.zeros(7)
-    for k in range(1, len(waypoints)):
+    for k in range(1, m):
         wp = waypoints[k]
-        seg_limits = limits.scaled(wp.speed) if wp.speed != 1.0 else limits
-        target_v = velocities[k].copy()
-        q0, q1 = points[k - 1], points[k]
-        traj = seg.solve(q0, state_v, q1, target_v, seg_limits, wp.label)
-        shrink = 0
-        while _overshoots(traj, q0, q1) and np.any(target_v != 0):
-            shrink += 1
-            target_v = np.zeros(7) if shrink > SHRINK_STEPS else target_v * 0.5
-            traj = seg.solve(q0, state_v, q1, target_v, seg_limits, wp.label)
+        traj = segments[k]
+        assert traj is not None
+        q1, target_v = points[k], velocities[k]
         steps = round(traj.duration / dt)
         times = np.arange(1, steps + 1) * dt
         q = np.empty((steps, 7))
@@ -288,7 +304,6 @@ def time_path(
         chunks_a.append(a)
         n += steps
         arrivals.append(n - 1)
-        state_v = target_v
         if wp.stop:
             hold = max(1, math.ceil(wp.hold / dt - 1e-9))
             if wp.gripper is not None:
