@@ -30,11 +30,19 @@ from pipeline.types import FloatArray, ObjectObservations
 from robot.base import BACKENDS, make_robot
 from robot.config_robot import RobotConfig
 from robot.errors import SafetyError, UnreachableError
+from robot.kinematics import SawyerKinematics
 from robot.mock import MockSawyer, ReplayOutcome, score_cubes
+from robot.planner import plan_program
 from teach import take as take_io
 from teach.cli import add_config_arguments
-from teach.commands.plan import add_plan_arguments, make_plan, print_summary, robot_config
-from teach.errors import TakeError
+from teach.commands.plan import (
+    add_plan_arguments,
+    make_plan,
+    print_summary,
+    robot_config,
+    take_program,
+)
+from teach.errors import TakeError, TeachError
 from teach.sim.takes import read_truth
 
 HELP = "replay a take's program on a robot (the mock scores each cube against its target)"
@@ -52,6 +60,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--uncorrected",
         action="store_true",
         help="replay the raw IMU trajectory (hand.csv) at the trigger changes, for comparison",
+    )
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="real robot: connect, plan from its joints, print what would be sent, send nothing",
     )
     add_plan_arguments(parser)
     add_config_arguments(parser)
@@ -152,11 +165,24 @@ def run(args: argparse.Namespace) -> int:
     mode = "uncorrected IMU trajectory" if args.uncorrected else "corrected trajectory"
     console.print(f"[bold]{folder}[/bold]: replaying the {mode} on the {args.robot} robot")
     if args.robot != "mock":
-        plan, _ = make_plan(folder, config, speed=args.speed, uncorrected=args.uncorrected)
-        with make_robot(args.robot, config) as robot:
+        # A real robot: plan from the joints it has now (the plan's move-to-start is slow).
+        kinematics = SawyerKinematics(config.tool_offset, config.ik)
+        program = take_program(folder, config, uncorrected=args.uncorrected)
+        with make_robot(args.robot, config, kinematics=kinematics) as robot:
+            current = robot.joint_positions()
+            plan = plan_program(program, config, kinematics, current, speed=args.speed)
+            print_summary(console, plan, kinematics)
+            dry_run = getattr(robot, "dry_run", None)
+            if args.dry_run:
+                if dry_run is None:
+                    raise TeachError(f"the {args.robot} robot has no dry run")
+                dry_run(plan.trajectory)
+                return 0
             report = robot.execute(plan.trajectory)
         console.print(f"  executed {report.samples} samples, {report.duration:.1f} s")
         return 0
+    if args.dry_run:
+        raise TeachError("--dry-run is for a real robot; the mock moves nothing anyway")
     outcome = replay_on_mock(
         folder,
         config,
