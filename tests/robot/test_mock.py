@@ -1,0 +1,116 @@
+"""The mock Sawyer: tracking lag, the pinch, cubes, and the paper's success criterion."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+
+from robot.base import ExecutionReport
+from robot.config_robot import MockConfig, RobotConfig
+from robot.kinematics import SawyerKinematics
+from robot.mock import CUBE_SIDE, MockSawyer, score_cubes
+from robot.planner import Plan, plan_program
+from robot.program import TaskEvent, build_program
+
+if TYPE_CHECKING:
+    from conftest import TruthTake
+
+
+def run_take(
+    config: RobotConfig,
+    kinematics: SawyerKinematics,
+    take: TruthTake,
+    events: list[TaskEvent] | None = None,
+) -> tuple[MockSawyer, ExecutionReport, Plan]:
+    program = build_program(take.trajectory, events or take.events, config)
+    plan = plan_program(program, config, kinematics, np.array(config.rest_pose))
+    with MockSawyer(config, kinematics, cubes=take.cubes) as robot:
+        report = robot.execute(plan.trajectory)
+        return robot, report, plan
+
+
+@pytest.mark.parametrize("task", [4, 10])
+def test_replaying_the_truth_puts_every_cube_on_target(
+    config: RobotConfig, kinematics: SawyerKinematics, truth: Callable, task: int
+) -> None:
+    take = truth(task, 0)
+    robot, report, _ = run_take(config, kinematics, take)
+    outcome = score_cubes(robot.cubes(), take.targets)
+    assert outcome.success, [(c.cube_id, c.horizontal_error) for c in outcome.cubes]
+    assert outcome.worst < 0.010
+    grasps = [a for a in report.gripper_actions if a.startswith("close")]
+    assert len(grasps) == sum(e.kind == "pick" for e in take.events)
+    assert all("grasped cube" in a for a in grasps)
+    for cube in robot.cubes().values():
+        assert cube[2] == pytest.approx(config.table_z + CUBE_SIDE / 2)
+
+
+def test_lag_gives_tracking_error_and_settles(
+    config: RobotConfig, kinematics: SawyerKinematics, truth: Callable
+) -> None:
+    take = truth(1, 0)
+    robot, report, plan = run_take(config, kinematics, take)
+    assert 1e-4 < report.max_tracking_error < 0.1
+    np.testing.assert_allclose(report.final_q, config.rest_pose, atol=1e-3)
+    assert robot.last_actual_q is not None and robot.last_actual_q.shape == plan.trajectory.q.shape
+    perfect = dataclasses.replace(config, mock=MockConfig(lag=0.0))
+    _, report0, _ = run_take(perfect, kinematics, take)
+    assert report0.max_tracking_error == 0.0
+
+
+def test_a_grasp_off_the_cube_footprint_misses(
+    config: RobotConfig, kinematics: SawyerKinematics, truth: Callable
+) -> None:
+    take = truth(1, 0)
+    pick, place = take.events
+    beside = config.mock.grasp_tolerance + 0.005
+    events = [
+        TaskEvent(pick.t, "pick", take.cubes[pick.object_id] + [beside, 0, 0], pick.object_id),
+        place,
+    ]
+    robot, report, _ = run_take(config, kinematics, take, events)
+    assert report.gripper_actions == ("close: nothing grasped", "open: nothing released")
+    np.testing.assert_allclose(robot.cubes()[pick.object_id], take.cubes[pick.object_id])
+    assert not score_cubes(robot.cubes(), take.targets).success
+
+
+def test_a_grasp_off_centre_carries_the_offset(
+    config: RobotConfig, kinematics: SawyerKinematics, truth: Callable
+) -> None:
+    take = truth(1, 0)
+    pick, place = take.events
+    offset = np.array([0.0, 0.008, 0.0])
+    events = [TaskEvent(pick.t, "pick", take.cubes[pick.object_id] + offset, pick.object_id), place]
+    robot, _, _ = run_take(config, kinematics, take, events)
+    final = robot.cubes()[pick.object_id]
+    # The cube keeps its place in the pinch: it lands 8 mm from where the tip released it.
+    assert np.linalg.norm(final[:2] - place.position[:2]) == pytest.approx(0.008, abs=0.002)
+
+
+def test_success_criterion_is_one_cube_side_horizontally() -> None:
+    target = {1: np.array([0.6, 0.0, 0.015]), 2: np.array([0.7, 0.1, 0.015])}
+    near = {1: np.array([0.6 + 0.029, 0.0, 0.015]), 2: np.array([0.7, 0.1, 0.05])}
+    outcome = score_cubes(near, target)
+    assert outcome.success and outcome.worst == pytest.approx(0.029)
+    far = {1: np.array([0.6, 0.031, 0.015]), 2: target[2]}
+    outcome = score_cubes(far, target)
+    assert not outcome.success
+    assert [c.success for c in outcome.cubes] == [False, True]
+    with pytest.raises(KeyError, match="cube 2"):
+        score_cubes({1: target[1]}, target)
+
+
+def test_manual_gripper_grasps_the_cube_under_the_tip(
+    config: RobotConfig, kinematics: SawyerKinematics
+) -> None:
+    tip, _ = kinematics.forward(np.array(config.rest_pose))
+    with MockSawyer(config, kinematics, cubes={5: tip + [0.005, 0, 0.0]}) as robot:
+        robot.set_gripper(True)
+        assert robot.gripper_closed and robot.held_cube == 5
+        robot.set_gripper(False)
+        assert robot.held_cube is None
+        assert robot.cubes()[5][2] == pytest.approx(config.table_z + CUBE_SIDE / 2)
