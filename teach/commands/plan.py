@@ -49,11 +49,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_arguments(parser)
 
 
+def speed_factor(text: str) -> float:
+    """``--speed`` value: a number in (0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text}")
+    return value
+
+
 def add_plan_arguments(parser: argparse.ArgumentParser) -> None:
     """``--speed`` (shared with ``teach replay``)."""
     parser.add_argument(
         "--speed",
-        type=float,
+        type=speed_factor,
         default=None,
         metavar="S",
         help="speed factor in (0, 1] on the velocity/acceleration/jerk limits "
