@@ -96,7 +96,7 @@ class SawyerConfig:
     approach_tolerance: float = 0.01  # rad, the first sample counts as reached within this
     tracking_limit: float = 0.15  # rad, |commanded − measured| on any joint that aborts a replay
     #                               (JTAS default path tolerance is 0.2)
-    joint_state_timeout: float = 0.1  # s, abort when /robot/joint_states is silent this long
+    joint_state_timeout: float = 0.25  # s, abort when /robot/joint_states is silent this long
     enable_timeout: float = 5.0  # s, wait for /robot/state to report enabled
     connect_timeout: float = 5.0  # s, wait for the master and the first joint state
     disable_at_end: bool = False  # disable the motors after a replay (an abort always does)

@@ -2,14 +2,15 @@
 
 A module fixture starts ``rosmaster --core`` on a free 127.0.0.1 port (and stops it);
 each test starts the emulated node (``python -m robot.intera_emulator``) as its own
-process and reads its JSON report after stopping it. The driver runs in this process
-(rospy: one node per process, joined to this module's master) or, where a test kills or
-interrupts it, in a child process (``sawyer_drive.py``).
+process and reads its JSON report after stopping it. The take is simulated (Table I
+task 1) and corrected by the real pipeline (``teach correct``). The driver runs as the
+real command, ``teach replay DIR --robot sawyer``, in a child process (so that a test can
+kill or interrupt it), or in this process (rospy: one node per process, joined to this
+module's master) where a test needs the exception.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import select
@@ -27,22 +28,22 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pipeline.types import HandTrajectory
 from robot.base import make_robot
 from robot.config_robot import RobotConfig
 from robot.config_sawyer import SawyerConfig, SawyerNetworkConfig
 from robot.errors import ExecutionError
-from robot.kinematics import SawyerKinematics
-from robot.planner import plan_program
-from robot.program import TaskEvent, build_program
 from robot.ros_env import ros_missing_reason
 from robot.sawyer import SawyerRobot
 from robot.trajectory import RobotTrajectory
-from teach.sim.takes import simulate_table_task
+from teach.cli import main as teach_main
+from teach.commands.plan import make_plan
+from teach.commands.replay import cube_layout
+from teach.sim.takes import simulate_table_task, write_take
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
-START_TIMEOUT = 15.0  # s, for a child process to come up (2 cores, cold caches)
+START_TIMEOUT = 20.0  # s, for a child process to come up (2 cores, cold caches)
+SPEED = 1.0  # speed factor of the replays: a 10.5 s trajectory
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -174,31 +175,62 @@ def emulator(ros_master: Master, tmp_path: Path) -> Iterator[Callable[..., Emula
 
 @dataclass(frozen=True)
 class PlannedTake:
-    trajectory: RobotTrajectory
+    folder: Path  # take folder after `teach correct`
+    trajectory: RobotTrajectory  # what `teach replay --speed 1` plans from the rest pose
     world: Path  # cubes and targets for the emulator's mock world
 
 
 @pytest.fixture(scope="module")
 def planned_take(tmp_path_factory: pytest.TempPathFactory) -> PlannedTake:
-    """Table I task 1 (one cube), planned from the demonstration at speed 1 from rest."""
-    sim = simulate_table_task(1, seed=0)
-    config = RobotConfig()
-    kinematics = SawyerKinematics(config.tool_offset, config.ik)
-    events = [
-        TaskEvent(t=e.t, kind=e.kind, position=e.position, object_id=e.cube_id)
-        for e in sim.demo.events
-    ]
-    program = build_program(HandTrajectory(t=sim.demo.t, p=sim.demo.tip), events, config)
-    plan = plan_program(program, config, kinematics, np.asarray(config.rest_pose), speed=1.0)
-    targets = {int(k): v.tolist() for k, v in sim.plan.cubes.items()}
-    targets.update({m.cube_id: m.target.tolist() for m in sim.plan.moves})
-    world = tmp_path_factory.mktemp("world") / "world.json"
+    """Table I task 1 (one cube): simulated, corrected, planned at speed 1 from rest."""
+    folder = tmp_path_factory.mktemp("take") / "task1"
+    write_take(folder, simulate_table_task(1, seed=0))
+    assert teach_main(["correct", str(folder)]) == 0
+    plan, _ = make_plan(folder, RobotConfig(), speed=SPEED, uncorrected=False)
+    layout = cube_layout(folder)
+    world = folder.parent / "world.json"
     world.write_text(
         json.dumps(
-            {"cubes": {k: v.tolist() for k, v in sim.plan.cubes.items()}, "targets": targets}
+            {
+                "cubes": {k: v.tolist() for k, v in layout.initial.items()},
+                "targets": {k: v.tolist() for k, v in layout.targets.items()},
+            }
         )
     )
-    return PlannedTake(trajectory=plan.trajectory, world=world)
+    return PlannedTake(folder=folder, trajectory=plan.trajectory, world=world)
+
+
+def _replay_command(master: Master, take: PlannedTake, *extra: str) -> subprocess.Popen[str]:
+    """``teach replay DIR --robot sawyer`` joined to the test master, output piped."""
+    network = [
+        "--set",
+        f'robot.sawyer.network.master_uri="{master.uri}"',
+        "--set",
+        'robot.sawyer.network.ros_ip="127.0.0.1"',
+    ]
+    return subprocess.Popen(
+        [sys.executable, "-m", "teach.cli", "replay", str(take.folder), "--robot", "sawyer"]
+        + ["--speed", str(SPEED), *network, *extra],
+        env={**master.env, "PYTHONUNBUFFERED": "1", "COLUMNS": "200"},
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _wait_for_line(proc: subprocess.Popen[str], prefix: str) -> None:
+    """Read the child's stdout until a line starts with ``prefix``."""
+    assert proc.stdout is not None
+    deadline = time.monotonic() + START_TIMEOUT
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], deadline - time.monotonic())
+        line = proc.stdout.readline() if ready else ""
+        if line.startswith(prefix):
+            return
+        if not line and proc.poll() is not None:
+            break
+    raise AssertionError(f"no line starting with {prefix!r} from {proc.args}")
 
 
 def _sawyer(master: Master, lines: list[str] | None = None) -> SawyerRobot:
@@ -207,15 +239,6 @@ def _sawyer(master: Master, lines: list[str] | None = None) -> SawyerRobot:
     robot = make_robot("sawyer", RobotConfig(), sawyer=sawyer, out=out)
     assert isinstance(robot, SawyerRobot)
     return robot
-
-
-def _save_trajectory(path: Path, trajectory: RobotTrajectory) -> None:
-    """Save with the driver script's own writer (the script is a file, not a package)."""
-    spec = importlib.util.spec_from_file_location("sawyer_drive", HERE / "sawyer_drive.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.save_trajectory(path, trajectory)
 
 
 def _accepted(report: dict[str, Any]) -> list[dict[str, Any]]:
@@ -240,19 +263,20 @@ def test_planned_take_replays_through_the_driver(
 ) -> None:
     traj = planned_take.trajectory
     em = emulator("--world", str(planned_take.world))
-    lines: list[str] = []
-    with _sawyer(ros_master, lines) as robot:
-        result = robot.execute(traj)
+    replay = _replay_command(ros_master, planned_take)
+    out, err = replay.communicate(timeout=120)
     report = em.stop()
+    assert replay.returncode == 0, err
+    assert f"sawyer: streaming {len(traj)} commands (0 approach) at 100 Hz" in out
+    assert f"executed {len(traj)} samples" in out
 
     commands = _accepted(report)
     received = np.array([c["position"] for c in commands])
     # The full stream arrived, in order: every trajectory sample, then the settle holds.
     assert len(commands) >= len(traj)
     np.testing.assert_allclose(received[: len(traj)], traj.q, atol=1e-12)
-    np.testing.assert_allclose(
-        received[len(traj) :], np.tile(traj.q[-1], (len(commands) - len(traj), 1)), atol=1e-12
-    )
+    settle = received[len(traj) :]
+    np.testing.assert_allclose(settle, np.tile(traj.q[-1], (len(settle), 1)), atol=1e-12)
     # Rate from the header stamps the node received.
     stamps = np.array([c["stamp"] for c in commands])
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
@@ -260,43 +284,25 @@ def test_planned_take_replays_through_the_driver(
     assert all(c["mode"] == 1 for c in commands)  # POSITION_MODE
     # The arm ended where the trajectory ends; the pinch acted twice; the cube is on target.
     np.testing.assert_allclose(report["final_q"], traj.q[-1], atol=1e-3)
-    np.testing.assert_allclose(result.final_q, traj.q[-1], atol=1e-3)
     cube = report["world"]["cubes"][0]["id"]
-    actions = report["world"]["actions"]
-    assert [a.split(": ", 1)[1] for a in actions] == [
-        f"grasped cube {cube}",
-        f"released cube {cube}",
-    ]
-    assert len(result.gripper_actions) == 2
+    actions = [a.split(": ", 1)[1] for a in report["world"]["actions"]]
+    assert actions == [f"grasped cube {cube}", f"released cube {cube}"]
     assert report["world"]["success"], report["world"]
     assert _kinds(report)[0] == "enable"
     assert "disable" not in _kinds(report)  # a finished replay leaves the arm holding
-    assert any(line.startswith("sawyer: streaming") for line in lines)
 
 
 def test_killed_command_stream_leaves_the_node_holding(
-    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake, tmp_path: Path
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
     traj = planned_take.trajectory
-    path = tmp_path / "trajectory.npz"
-    _save_trajectory(path, traj)
     em = emulator()
-    driver = subprocess.Popen(
-        [sys.executable, str(HERE / "sawyer_drive.py"), str(path), ros_master.uri],
-        env=ros_master.env,
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    replay = _replay_command(ros_master, planned_take)
     try:
-        assert driver.stdout is not None
-        ready, _, _ = select.select([driver.stdout], [], [], START_TIMEOUT)
-        assert ready and driver.stdout.readline().startswith("sawyer: streaming")
+        _wait_for_line(replay, "sawyer: streaming")
         time.sleep(1.5)  # mid-way through a 10 s trajectory
-        driver.kill()
-        driver.wait(5)
     finally:
-        _stop(driver, signal.SIGKILL)
+        _stop(replay, signal.SIGKILL)
     time.sleep(0.5)  # > the 0.2 s command timeout
     first = _joint_state()
     time.sleep(0.3)
@@ -377,31 +383,22 @@ def test_silent_joint_states_abort(
 
 
 def test_ctrl_c_holds_and_disables(
-    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake, tmp_path: Path
+    ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
-    path = tmp_path / "trajectory.npz"
-    _save_trajectory(path, planned_take.trajectory)
     em = emulator()
-    driver = subprocess.Popen(
-        [sys.executable, str(HERE / "sawyer_drive.py"), str(path), ros_master.uri],
-        env=ros_master.env,
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    replay = _replay_command(ros_master, planned_take)
     try:
-        assert driver.stdout is not None
-        ready, _, _ = select.select([driver.stdout], [], [], START_TIMEOUT)
-        assert ready and driver.stdout.readline().startswith("sawyer: streaming")
+        _wait_for_line(replay, "sawyer: streaming")
         time.sleep(1.0)
-        driver.send_signal(signal.SIGINT)
-        out, _ = driver.communicate(timeout=10)
+        replay.send_signal(signal.SIGINT)
+        _, err = replay.communicate(timeout=10)
     finally:
-        _stop(driver, signal.SIGKILL)
+        _stop(replay, signal.SIGKILL)
     report = em.stop()
 
-    assert driver.returncode == 2
-    assert "interrupted (Ctrl-C)" in out and "motors disabled" in out
+    assert replay.returncode == 2, err
+    assert "teach replay: error: replay aborted: interrupted (Ctrl-C)" in err
+    assert "motors disabled" in err
     assert "disable" in _kinds(report) and not report["enabled"]
     assert len(_accepted(report)) < len(planned_take.trajectory)
 
@@ -410,17 +407,17 @@ def test_dry_run_publishes_nothing(
     ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
     em = emulator()
-    lines: list[str] = []
-    with _sawyer(ros_master, lines) as robot:
-        text = robot.dry_run(planned_take.trajectory)
+    replay = _replay_command(ros_master, planned_take, "--dry-run")
+    out, err = replay.communicate(timeout=60)
     report = em.stop()
 
+    assert replay.returncode == 0, err
     assert report["commands"] == [] and report["events"] == []
-    assert text.startswith("dry run: nothing is sent to the robot")
-    assert f"replay: {len(planned_take.trajectory)} JointCommand" in text
-    assert "approach: none" in text
-    assert text.count("gripper:") == 3  # initial open, close at the pick, open at the place
-    assert lines == [text]
+    assert "dry run: nothing is sent to the robot" in out
+    assert f"replay: {len(planned_take.trajectory)} JointCommand" in out
+    assert "approach: none (the robot is at the first sample)" in out
+    assert out.count("gripper: t=") == 3  # initial open, close at the pick, open at the place
+    assert f"ROS_MASTER_URI={ros_master.uri}" in out
 
 
 def test_gripper_is_driven_through_its_io_interface(
