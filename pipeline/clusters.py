@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 from sklearn.cluster import DBSCAN
+from sklearn.neighbors import NearestNeighbors
 
 from pipeline.types import FloatArray, IntArray, Poi
 
@@ -17,6 +20,61 @@ def dbscan_labels(scaled: FloatArray, epsilon: float, min_pts: int) -> IntArray:
         return np.zeros(0, dtype=np.int64)
     model = DBSCAN(eps=epsilon, min_samples=min_pts, n_jobs=1)
     return np.asarray(model.fit_predict(scaled), dtype=np.int64)
+
+
+def dbscan_labels_multi(
+    scaled: FloatArray, epsilons: tuple[float, ...], min_pts: int
+) -> list[IntArray]:
+    """DBSCAN labels for each ε of a list, on the same points.
+
+    The ε sweep of II-B-2 runs DBSCAN many times on the same (long) trajectory, so the
+    neighbourhoods are searched once, at the largest ε, into a sparse distance graph
+    (scikit-learn), and each ε is then DBSCAN on that graph: core points have at least
+    ``min_pts`` neighbours within ε (themselves included), clusters are the connected
+    components of the core points (``scipy.sparse.csgraph``), and a border point joins
+    the cluster of its nearest core point. Running scikit-learn's DBSCAN per ε searches
+    the neighbourhoods again every time, which dominates the cost of long takes; the
+    clusters are the same (a test checks this against scikit-learn).
+    """
+    n = scaled.shape[0]
+    if n == 0:
+        return [np.zeros(0, dtype=np.int64) for _ in epsilons]
+    graph = (
+        NearestNeighbors(radius=max(epsilons))
+        .fit(scaled)
+        .radius_neighbors_graph(scaled, mode="distance", sort_results=True)
+    )
+    rows = np.repeat(np.arange(n), np.diff(graph.indptr))
+    out: list[IntArray] = []
+    for epsilon in epsilons:
+        keep = graph.data <= epsilon
+        r, c, d = rows[keep], graph.indices[keep], graph.data[keep]
+        degree = np.bincount(r, minlength=n)  # the point itself is in its own row
+        core = degree >= min_pts
+        labels = np.full(n, -1, dtype=np.int64)
+        core_edges = core[r] & core[c]
+        if core.any():
+            core_index = np.cumsum(core) - 1
+            m = int(core.sum())
+            adjacency = csr_matrix(
+                (
+                    np.ones(int(core_edges.sum())),
+                    (core_index[r[core_edges]], core_index[c[core_edges]]),
+                ),
+                shape=(m, m),
+            )
+            _, component = connected_components(adjacency, directed=False)
+            labels[core] = component
+            # Border points: non-core with a core neighbour; the nearest core decides.
+            border = ~core[r] & core[c]
+            if border.any():
+                br, bc, bd = r[border], c[border], d[border]
+                order = np.lexsort((bd, br))
+                br, bc = br[order], bc[order]
+                first = np.concatenate([[True], br[1:] != br[:-1]])
+                labels[br[first]] = labels[bc[first]]
+        out.append(labels)
+    return out
 
 
 def pois_from_labels(

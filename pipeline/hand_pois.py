@@ -23,7 +23,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pipeline.clusters import dbscan_labels, merge_group, poi_array, pois_from_labels
+from pipeline.clusters import (
+    dbscan_labels,
+    dbscan_labels_multi,
+    merge_group,
+    poi_array,
+    pois_from_labels,
+)
 from pipeline.params import PipelineParams
 from pipeline.scaling import Scaling, fit_scaling
 from pipeline.types import HandTrajectory, Poi
@@ -46,8 +52,7 @@ def potential_pois(hand: HandTrajectory, scaling: Scaling, params: PipelineParam
     """The complete set of potential POIs over the ε list (eq. 7)."""
     scaled = scaling.apply(np.column_stack([hand.t, hand.p]))
     out: list[Poi] = []
-    for epsilon in params.hand_pois.epsilons:
-        labels = dbscan_labels(scaled, epsilon, params.hand_pois.min_pts)
+    for labels in dbscan_labels_multi(scaled, params.hand_pois.epsilons, params.hand_pois.min_pts):
         out.extend(pois_from_labels(hand.t, hand.p, labels))
     return out
 

@@ -61,7 +61,7 @@ def register(
 
     The search is bounded by what an inertial estimate can be wrong by: the heading by at
     most ``heading_span`` (rad) and the hand POIs' centroid by at most ``max_shift`` (m)
-    per axis. Inside those bounds the cost is not convex, so L-BFGS-B starts from
+    per axis. Inside those bounds the cost is not convex, so SLSQP (bounded) starts from
     ``starts`` headings spread over the span (and from ``initial`` when given); the
     lowest cost wins. The rotation is parametrised about the centroid ``c`` of ``H``
     (``Rz(θ)(H − c) + c + S``), which is the same transform with a better-scaled,
@@ -72,8 +72,13 @@ def register(
     c = H.mean(axis=0)
     Hc = H - c
 
+    # The optimiser sees the cost divided by its scale (N_O times the kernel's peak), so
+    # that its gradient tolerance means the same for any σ and any number of POIs.
+    scale = O.shape[0] * (2 * np.pi * sigma**2) ** (-3 / 2)
+
     def cost(x: FloatArray) -> tuple[float, FloatArray]:
-        return kernel_correlation_cost(x, O - c, Hc, sigma)
+        value, grad = kernel_correlation_cost(x, O - c, Hc, sigma)
+        return value / scale, grad / scale
 
     candidates = [np.array([theta, 0.0, 0.0, 0.0]) for theta in
                   np.linspace(-heading_span, heading_span, max(1, starts))]  # fmt: skip
@@ -84,11 +89,11 @@ def register(
     bounds = [(-heading_span, heading_span)] + [(-max_shift, max_shift)] * 3
     best: Registration | None = None
     for x0 in candidates:
-        result = minimize(cost, x0, jac=True, method="L-BFGS-B", bounds=bounds,
+        result = minimize(cost, x0, jac=True, method="SLSQP", bounds=bounds,
                           options={"maxiter": 500})  # fmt: skip
         theta = float(result.x[0])
         T = c + np.asarray(result.x[1:4]) - rz(theta) @ c
-        candidate = Registration(theta=theta, T=T, cost=float(result.fun))
+        candidate = Registration(theta=theta, T=T, cost=float(result.fun) * scale)
         if best is None or candidate.cost < best.cost:
             best = candidate
     assert best is not None

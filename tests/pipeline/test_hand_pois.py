@@ -55,3 +55,32 @@ def test_three_pauses_give_three_hand_pois():
     assert len(result.pois) == 3
     for found, anchor in zip(result.pois, anchors):
         np.testing.assert_allclose(found.P, anchor, atol=0.01)
+
+
+def test_shared_graph_dbscan_equals_scikit_learn():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from sklearn.cluster import DBSCAN
+
+    from pipeline.clusters import dbscan_labels_multi
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.integers(0, 10_000), st.integers(2, 10))
+    def check(seed, min_pts):
+        rng = np.random.default_rng(seed)
+        points = np.vstack([rng.normal(c, 0.01, (40, 4)) for c in rng.uniform(-1, 1, (4, 4))])
+        points = np.vstack([points, rng.uniform(-1, 1, (30, 4))])
+        epsilons = (0.01, 0.02, 0.03)
+        for eps, labels in zip(epsilons, dbscan_labels_multi(points, epsilons, min_pts)):
+            reference = DBSCAN(eps=eps, min_samples=min_pts).fit(points)
+            expected = reference.labels_
+            assert np.array_equal(labels < 0, expected < 0)  # the same noise
+            core = np.zeros(len(points), dtype=bool)
+            core[reference.core_sample_indices_] = True
+            # The same clusters of core points, up to renaming. (A border point within ε of
+            # two clusters may join either: DBSCAN leaves that to the visiting order.)
+            pairs = set(zip(labels[core].tolist(), expected[core].tolist()))
+            assert len(pairs) == len(set(expected[core].tolist()))
+            assert len(pairs) == len(set(labels[core].tolist()))
+
+    check()

@@ -1,0 +1,107 @@
+"""Correction benchmarks: the paper's Table I on simulated takes, and cost vs take length."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from pipeline import correct
+from pipeline.params import PipelineParams
+from teach.sim.scene import TABLE_I, plan_moves
+from teach.sim.score import score_events
+from teach.sim.sensors import NoiseModel
+from teach.sim.takes import simulate, simulate_table_task, truth_json, write_take
+
+TITLE = "Correction: Table I on simulated takes, and cost vs take length"
+
+
+def table_i(console: Console, seeds: range, mode: str) -> None:
+    table = Table(
+        title=f"Table I, simulated ({mode} mode, paper noise, seeds {seeds.start}–{seeds.stop - 1})"
+    )
+    for column in ("task", "seed", "N_H", "N_O", "N_P", "events", "median mm", "max mm",
+                   "IMU only", "corrected"):  # fmt: skip
+        table.add_column(column, justify="right")
+    corrected_ok = raw_ok = total = 0
+    for task in TABLE_I:
+        for seed in seeds:
+            sim = simulate_table_task(task, seed)
+            result = correct(sim.hand, sim.objects, sim.trigger, PipelineParams(mode=mode))
+            truth = truth_json(sim)
+            score, raw = score_events(result.corrected, truth), score_events(sim.hand, truth)
+            total += 1
+            corrected_ok += score.success
+            raw_ok += raw.success
+            table.add_row(
+                str(task), str(seed), str(len(result.hand_pois)), str(len(result.object_pois)),
+                str(len(result.pairs)), str(len(sim.demo.events)), f"{score.median * 1000:.1f}",
+                f"{score.worst * 1000:.1f}", str(int(raw.success)), str(int(score.success)),
+            )  # fmt: skip
+    console.print(table)
+    console.print(
+        f"corrected succeeds on {corrected_ok}/{total} takes; IMU only on {raw_ok}/{total}"
+    )
+
+
+def long_take(seconds: float, seed: int) -> Path:
+    """A take of about ``seconds``: four cubes moved over and over (about one move per 8 s)."""
+    rng = np.random.default_rng(seed)
+    moves = max(1, int(seconds / 8.5))
+    counts = [moves // 4 + (1 if i < moves % 4 else 0) for i in range(4)]
+    plan = plan_moves(rng, 4, counts, extra_pauses=moves // 4, fresh_spots=False)
+    sim = simulate(plan, seed, NoiseModel.paper())
+    folder = Path(tempfile.mkdtemp(prefix=f"teach-bench-{int(seconds)}s-"))
+    write_take(folder, sim)
+    return folder
+
+
+MEASURE = """
+import resource, sys, time
+from pathlib import Path
+start = time.perf_counter()
+from teach.cli import main
+code = main(["correct", sys.argv[1], "--out", sys.argv[2]])
+print(time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, code)
+"""
+
+
+def scaling(console: Console, lengths: tuple[float, ...]) -> None:
+    table = Table(title="teach correct vs take length (fresh process each; paper mode)")
+    for column in ("take s", "hand samples", "wall s", "peak MB", "exit"):
+        table.add_column(column, justify="right")
+    walls: dict[float, tuple[int, float]] = {}
+    for seconds in lengths:
+        folder = long_take(seconds, seed=int(seconds))
+        samples = sum(1 for _ in (folder / "hand.csv").open()) - 1
+        out = folder / "out"
+        done = subprocess.run(
+            [sys.executable, "-c", MEASURE, str(folder), str(out)],
+            capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        wall, peak_kb, code = done.stdout.strip().splitlines()[-1].split()
+        walls[seconds] = (samples, float(wall))
+        table.add_row(f"{seconds:.0f}", str(samples), f"{float(wall):.2f}",
+                      f"{int(peak_kb) / 1024:.0f}", code)  # fmt: skip
+    console.print(table)
+    (n0, w0), (n1, w1) = walls[lengths[0]], walls[lengths[-1]]
+    nlogn = (n1 * math.log(n1)) / (n0 * math.log(n0))
+    console.print(
+        f"growth {lengths[0]:.0f} s → {lengths[-1]:.0f} s: time ×{w1 / w0:.1f} for ×{n1 / n0:.1f} "
+        f"samples (n log n would be ×{nlogn:.1f}; includes ~constant start-up)"
+    )
+
+
+def run(quick: bool) -> None:
+    console = Console()
+    start = time.perf_counter()
+    table_i(console, range(2) if quick else range(5), "paper")
+    console.print(f"[dim]Table I: {time.perf_counter() - start:.1f} s[/dim]")
+    scaling(console, (60.0, 300.0) if quick else (60.0, 300.0, 1200.0))
