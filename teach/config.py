@@ -16,6 +16,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from drivers.imu.config_imu import ImuConfig
+from pipeline.inertial import InertialParams
 from pipeline.params import PipelineParams
 from robot.config_robot import RobotConfig
 from teach.errors import ConfigError
@@ -26,6 +28,8 @@ DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "config" / "defau
 SECTIONS: dict[str, type] = {
     "pipeline": PipelineParams,
     "robot": RobotConfig,
+    "imu": ImuConfig,
+    "inertial": InertialParams,
 }
 
 T = TypeVar("T")
@@ -117,7 +121,7 @@ def _coerce(value: Any, annotation: Any, dotted: str) -> Any:
             return tuple(_coerce(v, args[0], f"{dotted}[{i}]") for i, v in enumerate(value))
         if len(args) != len(value):
             raise ConfigError(f"'{dotted}' must have {len(args)} items, got {len(value)}")
-        return tuple(_coerce(v, a, f"{dotted}[{i}]") for i, (v, a) in enumerate(zip(args, value)))
+        return tuple(_coerce(v, a, f"{dotted}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
     if dataclasses.is_dataclass(annotation):
         if not isinstance(value, Mapping):
             raise ConfigError(f"'{dotted}' must be a table")
