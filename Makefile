@@ -28,8 +28,15 @@ $(ROS_STAMP): $(STAMP)
 
 ros: $(ROS_STAMP)
 
+DEMO_TAKE := logs/demo-task3
+
 demo: $(STAMP)
-	$(BIN)/python -m teach.demo_script
+	$(BIN)/teach simulate $(DEMO_TAKE) --task 3 --seed 0
+	$(BIN)/teach correct $(DEMO_TAKE)
+	$(BIN)/teach score $(DEMO_TAKE)
+	$(BIN)/teach plan $(DEMO_TAKE)
+	$(BIN)/teach replay $(DEMO_TAKE) --robot mock
+	-$(BIN)/teach replay $(DEMO_TAKE) --robot mock --uncorrected  # expected to fail: IMU only
 
 test: $(STAMP) $(ROS_STAMP)
 	$(BIN)/python -m pytest -q
