@@ -94,3 +94,20 @@ def test_drifted_definition_is_refused(tmp_path, monkeypatch) -> None:
             intera_msgs.message_class("JointCommand")
     finally:
         intera_msgs._generate.cache_clear()
+
+
+def test_debian_packages_come_after_the_venv() -> None:
+    """The path file appends Debian's dist-packages: rospy from there, numpy/cv2 from the venv."""
+    import sys
+
+    import cv2
+    import numpy
+    import rospy
+
+    debian = "/usr/lib/python3/dist-packages"
+    assert rospy.__file__.startswith(debian)
+    assert not numpy.__file__.startswith(debian)
+    assert not cv2.__file__.startswith(debian)
+    index = sys.path.index(debian)
+    venv = [i for i, p in enumerate(sys.path) if p.startswith(sys.prefix) and "site-packages" in p]
+    assert venv and max(venv) < index
