@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from drivers.imu.config_imu import ImuConfig
+from drivers.trigger.config_trigger import TriggerConfig
 from pipeline.inertial import InertialParams
 from pipeline.params import PipelineParams
 from robot.config_robot import RobotConfig
@@ -30,6 +31,7 @@ SECTIONS: dict[str, type] = {
     "robot": RobotConfig,
     "imu": ImuConfig,
     "inertial": InertialParams,
+    "trigger": TriggerConfig,
 }
 
 T = TypeVar("T")
