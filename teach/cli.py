@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "score": "teach.commands.score",
     "plan": "teach.commands.plan",
     "replay": "teach.commands.replay",
+    "view": "teach.commands.view",
 }
 
 

@@ -1,0 +1,468 @@
+"""Everything of a take logged to rerun: one recording per take, saved as ``recording.rrd``.
+
+One explicit :class:`rerun.RecordingStream` is passed into every function here (no global
+recording). The entity paths (DESIGN.md, "Conventions") and the blueprint live in this
+module. Post-processed series go in with ``send_columns`` (one call per stream, not one
+``log`` per sample); the few things that exist once (table, POIs, pairs) with ``log``.
+
+Timelines
+---------
+``take_time``
+    seconds from the take's start: every sensor stream, estimate, POI and session event.
+``replay_time``
+    seconds from the start of the robot trajectory: the planned and executed robot motion
+    (a plan is a new time base; it is not squeezed onto the demonstration's).
+
+The ``.rrd`` is a *view*: rerun promises to open a file only one version later, so the
+take folder's CSV/JSON and ``raw/`` are the record and :func:`write_take_recording`
+regenerates the view from them at any time (``teach reprocess``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from pipeline.types import FloatArray, HandTrajectory, ObjectObservations, TriggerSignal
+from teach import take as take_io
+from teach.errors import TakeError
+
+APPLICATION_ID = "teach"
+RECORDING_FILE = "recording.rrd"
+
+# Timelines.
+TAKE_TIME = "take_time"
+REPLAY_TIME = "replay_time"
+
+# Entity paths (DESIGN.md): the data flow, sensors → estimate → correction → robot.
+WORLD = "world"
+TABLE = "world/table"
+OBJECTS = "world/objects"  # + /<marker id>
+HAND_RAW = "world/hand/raw"  # inertial estimate (hand.csv)
+HAND_CORRECTED = "world/hand/corrected"  # corrected.csv
+HAND_TRUE = "world/hand/true"  # simulated takes only (true_hand.csv)
+POIS_HAND = "world/pois/hand"  # + /<index>, visible during [s, e]
+POIS_OBJECTS = "world/pois/objects"  # + /<index>
+PAIRS = "world/pairs"
+ROBOT = "world/robot"
+ROBOT_PLANNED = "world/robot/planned"  # planned tool path (trajectory.csv)
+ROBOT_EXECUTED = "world/robot/executed"  # the robot's executed tool pose
+CAMERA = "camera"
+CAMERA_IMAGE = "camera/image"
+CAMERA_DETECTIONS = "camera/detections"
+IMU = "imu"  # + /<segment>/{acc,gyr,quat}
+TRIGGER = "trigger"
+GRIPPER = "robot/gripper"
+JOINTS = "robot/joints"  # + /q<j>
+SESSION_LOG = "session/log"
+
+TRACK_SUFFIX = "path"  # <hand entity>/path: the whole trajectory as one line strip
+TIP_SUFFIX = "tip"  # <hand entity>/tip: the moving point on the take timeline
+
+TABLE_X = (0.45, 0.85)  # m, the simulated cell's table (teach.sim.scene), base frame
+TABLE_Y = (-0.35, 0.35)
+CUBE_HALF = 0.015  # m, half side of the 30 mm cubes
+AXES = ("x", "y", "z")
+
+COLOURS: dict[str, tuple[int, int, int]] = {
+    HAND_RAW: (230, 120, 40),
+    HAND_CORRECTED: (40, 170, 90),
+    HAND_TRUE: (150, 150, 150),
+    POIS_HAND: (230, 120, 40),
+    POIS_OBJECTS: (60, 110, 230),
+    PAIRS: (220, 40, 180),
+    ROBOT_PLANNED: (90, 90, 220),
+    ROBOT_EXECUTED: (30, 30, 30),
+}
+
+
+def blueprint() -> rrb.Blueprint:
+    """The layout an engineer sees on opening a take: 3D world | camera over time series."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="cell (robot base frame)", origin=WORLD),
+            rrb.Vertical(
+                rrb.Spatial2DView(name="wrist camera", origin=CAMERA),
+                rrb.TimeSeriesView(name="trigger and gripper", contents=[TRIGGER, GRIPPER]),
+                rrb.TimeSeriesView(name="IMU", origin=IMU),
+                rrb.TextLogView(name="session", origin=SESSION_LOG),
+                row_shares=[3, 1, 2, 1],
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(expanded=True),
+        collapse_panels=True,
+    )
+
+
+def open_recording(take_id: str) -> rr.RecordingStream:
+    """A new recording for ``take_id`` (the recording id is the take id)."""
+    return rr.RecordingStream(APPLICATION_ID, recording_id=take_id)
+
+
+def attach_sinks(rec: rr.RecordingStream, path: Path, *, spawn: bool = False) -> None:
+    """Send ``rec`` to the file ``path`` and, with ``spawn``, to a new viewer as well."""
+    if spawn:
+        rec.spawn(connect=False)
+        rec.set_sinks(rr.GrpcSink(), rr.FileSink(path), default_blueprint=blueprint())
+    else:
+        rec.save(path, default_blueprint=blueprint())
+
+
+def _take_times(t: FloatArray) -> list[rr.TimeColumn]:
+    return [rr.TimeColumn(TAKE_TIME, duration=np.asarray(t, dtype=np.float64))]
+
+
+# ------------------------------------------------------------------------------ scene
+def log_table(rec: rr.RecordingStream) -> None:
+    """The table top (z = 0, base frame) and the base frame's axes, static."""
+    centre = [(TABLE_X[0] + TABLE_X[1]) / 2, (TABLE_Y[0] + TABLE_Y[1]) / 2, -0.005]
+    half = [(TABLE_X[1] - TABLE_X[0]) / 2, (TABLE_Y[1] - TABLE_Y[0]) / 2, 0.005]
+    rec.log(WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(
+        TABLE,
+        rr.Boxes3D(
+            centers=[centre], half_sizes=[half], colors=[(200, 185, 160)], fill_mode="solid"
+        ),
+        static=True,
+    )
+    rec.log(
+        f"{ROBOT}/base",
+        rr.Arrows3D(vectors=np.eye(3) * 0.1, colors=[(255, 0, 0), (0, 255, 0), (0, 0, 255)]),
+        static=True,
+    )
+
+
+def log_objects(rec: rr.RecordingStream, objects: ObjectObservations) -> None:
+    """Each marker's cube where the camera saw it, over take time (``world/objects/<id>``)."""
+    for object_id in objects.object_ids():
+        t, p = objects.track(object_id)
+        path = f"{OBJECTS}/{object_id}"
+        rec.log(
+            path,
+            rr.Boxes3D.from_fields(
+                half_sizes=[[CUBE_HALF] * 3], labels=[str(object_id)], show_labels=True
+            ),
+            static=True,
+        )
+        # Several sightings can share a time stamp (one camera frame); keep the last.
+        keep = np.append(np.diff(t) > 0, True)
+        rec.send_columns(
+            path, indexes=_take_times(t[keep]), columns=rr.Boxes3D.columns(centers=p[keep])
+        )
+
+
+def log_hand(rec: rr.RecordingStream, entity: str, hand: HandTrajectory) -> None:
+    """A hand trajectory: the whole path (static line strip), the moving tip and x/y/z series."""
+    colour = COLOURS.get(entity, (120, 120, 120))
+    rec.log(
+        f"{entity}/{TRACK_SUFFIX}",
+        rr.LineStrips3D([hand.p], colors=[colour], radii=[0.002]),
+        static=True,
+    )
+    rec.log(
+        f"{entity}/{TIP_SUFFIX}",
+        rr.Points3D.from_fields(colors=[colour], radii=[0.008]),
+        static=True,
+    )
+    rec.send_columns(
+        f"{entity}/{TIP_SUFFIX}",
+        indexes=_take_times(hand.t),
+        columns=rr.Points3D.columns(positions=hand.p),
+    )
+
+
+# ------------------------------------------------------------------------------ correction
+def _poi_entities(
+    rec: rr.RecordingStream, root: str, pois: Sequence[Mapping[str, Any]], prefix: str
+) -> None:
+    """One entity per POI, shown from its start s to its end e on the take timeline."""
+    colour = COLOURS[root]
+    centres = np.array([poi["P"] for poi in pois], dtype=np.float64).reshape(-1, 3)
+    labels = [f"{prefix}{k}" for k in range(len(pois))]
+    rec.log(root, rr.Points3D(centres, labels=labels, colors=[colour], radii=[0.006]), static=True)
+    for k, poi in enumerate(pois):
+        path = f"{root}/{k}"
+        extra = f" cube {poi['object_id']} {poi.get('kind', '')}" if "object_id" in poi else ""
+        label = f"{prefix}{k} [{float(poi['s']):.2f}, {float(poi['e']):.2f}] s{extra}"
+        rec.send_columns(
+            path,
+            indexes=_take_times(np.array([poi["s"], poi["e"]], dtype=np.float64)),
+            columns=rr.Points3D.columns(
+                positions=np.array([poi["P"], poi["P"]], dtype=np.float64),
+                radii=[0.02, 0.0],
+                labels=[label, ""],
+                colors=[colour, colour],
+            ),
+        )
+
+
+def log_correction(rec: rr.RecordingStream, document: Mapping[str, Any]) -> None:
+    """POIs with their time spans, pairs as lines, events, from ``correction.json``."""
+    hand_pois = list(document.get("hand_pois", []))
+    object_pois = list(document.get("object_pois", []))
+    _poi_entities(rec, POIS_HAND, hand_pois, "H")
+    _poi_entities(rec, POIS_OBJECTS, object_pois, "O")
+    strips = []
+    labels = []
+    for pair in document.get("pairs", []):
+        h, o = int(pair["hand"]), int(pair["object"])
+        strips.append([hand_pois[h]["P"], object_pois[o]["P"]])
+        labels.append(f"H{h}–O{o} {float(pair['residual_m']) * 1000:.0f} mm")
+    if strips:
+        rec.log(
+            PAIRS,
+            rr.LineStrips3D(strips, labels=labels, colors=[COLOURS[PAIRS]], radii=[0.0015]),
+            static=True,
+        )
+    for event in document.get("events", []):
+        rec.set_time(TAKE_TIME, duration=float(event["t"]))
+        rec.log(
+            SESSION_LOG,
+            rr.TextLog(
+                f"{event['kind']} cube {event['object_id']} at "
+                + ", ".join(f"{v:.3f}" for v in event["position"]),
+                level="INFO",
+            ),
+        )
+    for warning in document.get("warnings", []):
+        rec.log(SESSION_LOG, rr.TextLog(f"correction: {warning}", level="WARN"), static=True)
+    rec.reset_time()
+
+
+def log_trigger(rec: rr.RecordingStream, trigger: TriggerSignal, end: float) -> None:
+    """The trigger as a step series 0/1 on the take timeline (``trigger``)."""
+    t = np.repeat(trigger.t, 2)[1:]
+    value = np.repeat(trigger.pressed.astype(np.float64), 2)[:-1]
+    t = np.append(t, max(end, float(trigger.t[-1])))
+    value = np.append(value, float(trigger.pressed[-1]))
+    rec.log(TRIGGER, rr.SeriesLines(names=["trigger pressed"], widths=[2.0]), static=True)
+    rec.send_columns(TRIGGER, indexes=_take_times(t), columns=rr.Scalars.columns(scalars=value))
+
+
+# ------------------------------------------------------------------------------ sensors
+@dataclass(frozen=True)
+class ImuSeries:
+    """One MTw's signals.
+
+    ``t`` (N,) s; ``acc`` (N, 3) m/s²; ``gyr`` (N, 3) rad/s; ``quat_wxyz`` (N, 4)
+    scalar-first orientation quaternions, or None.
+    """
+
+    t: FloatArray
+    acc: FloatArray
+    gyr: FloatArray
+    quat_wxyz: FloatArray | None = None
+
+
+def log_imu(rec: rr.RecordingStream, segment: str, series: ImuSeries) -> None:
+    """``imu/<segment>/acc``, ``/gyr`` (3 series each) and ``/quat`` (4 series)."""
+    for name, values, unit in (("acc", series.acc, "m/s²"), ("gyr", series.gyr, "rad/s")):
+        path = f"{IMU}/{segment}/{name}"
+        rec.log(path, rr.SeriesLines(names=[f"{name} {a} ({unit})" for a in AXES]), static=True)
+        rec.send_columns(
+            path, indexes=_take_times(series.t), columns=rr.Scalars.columns(scalars=values)
+        )
+    if series.quat_wxyz is not None:
+        path = f"{IMU}/{segment}/quat"
+        rec.log(path, rr.SeriesLines(names=["qw", "qx", "qy", "qz"]), static=True)
+        rec.send_columns(
+            path,
+            indexes=_take_times(series.t),
+            columns=rr.Scalars.columns(scalars=series.quat_wxyz),
+        )
+
+
+def log_camera_frame(
+    rec: rr.RecordingStream,
+    t: float,
+    image: np.ndarray,
+    corners: Sequence[np.ndarray] = (),
+    ids: Sequence[int] = (),
+) -> None:
+    """A camera frame and its detected marker outlines (pixels) with their ids."""
+    rec.set_time(TAKE_TIME, duration=t)
+    rec.log(CAMERA_IMAGE, rr.Image(image))
+    strips = [np.vstack([c.reshape(-1, 2), c.reshape(-1, 2)[:1]]) for c in corners]
+    rec.log(
+        CAMERA_DETECTIONS,
+        rr.LineStrips2D(strips, labels=[str(i) for i in ids], colors=[(255, 60, 60)]),
+    )
+
+
+def log_session_event(rec: rr.RecordingStream, t: float, text: str, level: str = "INFO") -> None:
+    """A session state change or message, on the take timeline."""
+    rec.set_time(TAKE_TIME, duration=t)
+    rec.log(SESSION_LOG, rr.TextLog(text, level=level))
+
+
+# ------------------------------------------------------------------------------ robot
+def log_robot_trajectory(
+    rec: rr.RecordingStream,
+    entity: str,
+    t: FloatArray,
+    tool_p: FloatArray,
+    q: FloatArray | None = None,
+    gripper: FloatArray | None = None,
+) -> None:
+    """A robot tool path (planned or executed) on ``replay_time``; joints and gripper series.
+
+    Parameters
+    ----------
+    t : (N,) s from the trajectory's start. tool_p : (N, 3) m, base frame.
+    q : (N, 7) rad, optional. gripper : (N,) 0 open / 1 closed, optional.
+    """
+    colour = COLOURS.get(entity, (60, 60, 60))
+    rec.log(
+        f"{entity}/{TRACK_SUFFIX}",
+        rr.LineStrips3D([tool_p], colors=[colour], radii=[0.0015]),
+        static=True,
+    )
+    rec.log(
+        f"{entity}/{TIP_SUFFIX}",
+        rr.Points3D.from_fields(colors=[colour], radii=[0.01]),
+        static=True,
+    )
+    index = [rr.TimeColumn(REPLAY_TIME, duration=np.asarray(t, dtype=np.float64))]
+    rec.send_columns(
+        f"{entity}/{TIP_SUFFIX}", indexes=index, columns=rr.Points3D.columns(positions=tool_p)
+    )
+    kind = entity.rsplit("/", 1)[-1]
+    if q is not None:
+        path = f"{JOINTS}/{kind}"
+        rec.log(path, rr.SeriesLines(names=[f"q{j} (rad)" for j in range(q.shape[1])]), static=True)
+        rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=q))
+    if gripper is not None:
+        path = f"{GRIPPER}/{kind}"
+        rec.log(path, rr.SeriesLines(names=[f"gripper {kind}"]), static=True)
+        rec.send_columns(
+            path,
+            indexes=index,
+            columns=rr.Scalars.columns(scalars=np.asarray(gripper, dtype=np.float64)),
+        )
+
+
+# ------------------------------------------------------------------------------ a whole take
+def read_imu_csv(path: Path) -> dict[str, ImuSeries]:
+    """``raw/imu.csv`` (``t,segment,ax,ay,az,gx,gy,gz[,qw,qx,qy,qz]``) → series per segment."""
+    with path.open(newline="") as handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        rows = list(reader)
+    need = ["t", "segment", "ax", "ay", "az", "gx", "gy", "gz"]
+    if header is None or header[: len(need)] != need:
+        raise TakeError(path, f"header must start with {','.join(need)}", row=1)
+    has_quat = header[len(need) : len(need) + 4] == ["qw", "qx", "qy", "qz"]
+    by_segment: dict[str, list[list[str]]] = {}
+    for row in rows:
+        by_segment.setdefault(row[1], []).append(row)
+    out: dict[str, ImuSeries] = {}
+    for segment, seg_rows in by_segment.items():
+        values = np.array([[r[0], *r[2:]] for r in seg_rows], dtype=np.float64)
+        out[segment] = ImuSeries(
+            t=values[:, 0],
+            acc=values[:, 1:4],
+            gyr=values[:, 4:7],
+            quat_wxyz=values[:, 7:11] if has_quat else None,
+        )
+    return out
+
+
+def log_take_folder(
+    rec: rr.RecordingStream,
+    folder: Path,
+    *,
+    executed: Mapping[str, FloatArray] | None = None,
+) -> list[str]:
+    """Log everything a take folder holds; return the names of what was logged.
+
+    ``executed`` is the robot's executed motion of a replay (keys ``t``, ``tool_p``,
+    optional ``q``), which the take folder does not store.
+    """
+    if not folder.is_dir():
+        raise TakeError(folder, "not a take folder (no such directory)")
+    logged = ["table"]
+    log_table(rec)
+    hand = take_io.read_hand(folder)
+    log_hand(rec, HAND_RAW, hand)
+    logged.append(take_io.HAND_FILE)
+    if (folder / take_io.OBJECTS_FILE).is_file():
+        log_objects(rec, take_io.read_objects(folder))
+        logged.append(take_io.OBJECTS_FILE)
+    trigger = take_io.read_trigger(folder)
+    if trigger is not None:
+        log_trigger(rec, trigger, float(hand.t[-1]))
+        logged.append(take_io.TRIGGER_FILE)
+    true_path = folder / "true_hand.csv"
+    if true_path.is_file():
+        log_hand(rec, HAND_TRUE, take_io.read_hand_file(true_path))
+        logged.append(true_path.name)
+    if (folder / take_io.CORRECTED_FILE).is_file():
+        log_hand(rec, HAND_CORRECTED, take_io.read_hand_file(folder / take_io.CORRECTED_FILE))
+        logged.append(take_io.CORRECTED_FILE)
+    correction = folder / take_io.CORRECTION_FILE
+    if correction.is_file():
+        try:
+            document = json.loads(correction.read_text())
+        except json.JSONDecodeError as err:
+            raise TakeError(correction, f"not valid JSON: {err.msg}", row=err.lineno) from None
+        log_correction(rec, document)
+        logged.append(take_io.CORRECTION_FILE)
+    trajectory = folder / "trajectory.csv"
+    if trajectory.is_file():
+        table = np.loadtxt(trajectory, delimiter=",", skiprows=1, ndmin=2)
+        log_robot_trajectory(
+            rec, ROBOT_PLANNED, table[:, 0], table[:, 8:11], q=table[:, 1:8], gripper=table[:, 11]
+        )
+        logged.append(trajectory.name)
+    if executed is not None:
+        log_robot_trajectory(
+            rec, ROBOT_EXECUTED, executed["t"], executed["tool_p"], q=executed.get("q")
+        )
+        logged.append("executed")
+    imu_path = folder / "raw" / "imu.csv"
+    if imu_path.is_file():
+        for segment, series in read_imu_csv(imu_path).items():
+            log_imu(rec, segment, series)
+        logged.append("raw/imu.csv")
+    session_log = folder / "raw" / "session.jsonl"
+    if session_log.is_file():
+        for line in session_log.read_text().splitlines():
+            if line.strip():
+                entry = json.loads(line)
+                log_session_event(rec, float(entry["t"]), str(entry["text"]))
+        rec.reset_time()
+        logged.append("raw/session.jsonl")
+    return logged
+
+
+def write_take_recording(
+    folder: Path,
+    *,
+    executed: Mapping[str, FloatArray] | None = None,
+    spawn: bool = False,
+) -> Path:
+    """Regenerate ``folder/recording.rrd`` from the take folder (atomically replaced)."""
+    target = folder / RECORDING_FILE
+    partial = folder / f".{RECORDING_FILE}.partial"
+    rec = open_recording(folder.name)
+    try:
+        attach_sinks(rec, partial, spawn=spawn)
+        log_take_folder(rec, folder, executed=executed)
+        rec.flush()
+    except BaseException:
+        rec.disconnect()
+        partial.unlink(missing_ok=True)
+        raise
+    rec.disconnect()
+    os.replace(partial, target)
+    return target

@@ -1,0 +1,136 @@
+"""The take's rerun recording, written to a file and read back with rerun's own reader."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from teach import rerun_log
+from teach import take as take_io
+from teach.cli import main
+from teach.commands.view import recording_path, viewer_command
+from teach.errors import TakeError
+from teach.sim.takes import simulate_table_task, write_take
+
+
+def rows_by_entity(path: Path) -> dict[str, int]:
+    """Entity path -> number of rows, over every chunk of the file's recording store."""
+    store = rr.chunk.RrdReader(path).stream().collect()
+    rows: dict[str, int] = {}
+    for chunk in store.stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    return rows
+
+
+def column(path: Path, entity: str, name: str) -> list[object]:
+    """All values of one component column of one entity, in chunk order."""
+    values: list[object] = []
+    for chunk in rr.chunk.RrdReader(path).stream().collect().stream():
+        if chunk.entity_path == entity:
+            batch = chunk.to_record_batch()
+            for field in batch.schema.names:
+                if field.endswith(name):
+                    values.extend(batch.column(field).to_pylist())
+    return values
+
+
+def write_imu_csv(folder: Path, n: int) -> None:
+    """A small raw/imu.csv: two segments, n samples each."""
+    (folder / "raw").mkdir(exist_ok=True)
+    lines = ["t,segment,ax,ay,az,gx,gy,gz,qw,qx,qy,qz"]
+    for k in range(n):
+        for segment in ("forearm", "hand"):
+            lines.append(f"{k * 0.01:.2f},{segment},0,0,9.81,0.1,0,0,1,0,0,0")
+    (folder / "raw" / "imu.csv").write_text("\n".join(lines) + "\n")
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A simulated Table I task 1, corrected and planned, with IMU series."""
+    folder = tmp_path_factory.mktemp("takes") / "task1"
+    write_take(folder, simulate_table_task(1, 0))
+    assert main(["correct", str(folder)]) == 0
+    assert main(["plan", str(folder)]) == 0
+    write_imu_csv(folder, 50)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def recording(take: Path) -> Path:
+    t = np.linspace(0.0, 2.0, 21)
+    executed = {"t": t, "tool_p": np.column_stack([t, t, t]), "q": np.zeros((t.size, 7))}
+    return rerun_log.write_take_recording(take, executed=executed)
+
+
+def test_the_recording_holds_every_entity_path_of_the_take(take: Path, recording: Path) -> None:
+    assert recording == take / rerun_log.RECORDING_FILE
+    rows = rows_by_entity(recording)
+    hand = take_io.read_hand(take)
+    objects = take_io.read_objects(take)
+    expected_nonempty = [
+        rerun_log.TABLE,
+        f"{rerun_log.HAND_RAW}/{rerun_log.TRACK_SUFFIX}",
+        f"{rerun_log.HAND_CORRECTED}/{rerun_log.TRACK_SUFFIX}",
+        rerun_log.POIS_HAND,
+        rerun_log.POIS_OBJECTS,
+        rerun_log.PAIRS,
+        f"{rerun_log.ROBOT_PLANNED}/{rerun_log.TRACK_SUFFIX}",
+        f"{rerun_log.ROBOT_EXECUTED}/{rerun_log.TRACK_SUFFIX}",
+        rerun_log.TRIGGER,
+        f"{rerun_log.IMU}/hand/acc",
+        f"{rerun_log.IMU}/forearm/gyr",
+        f"{rerun_log.IMU}/hand/quat",
+        rerun_log.SESSION_LOG,
+    ]
+    missing = [p for p in expected_nonempty if rows.get("/" + p, 0) == 0]
+    assert not missing, f"no data at {missing}; have {sorted(rows)}"
+    # The moving tip: one row per hand sample (plus the static style row).
+    assert rows[f"/{rerun_log.HAND_RAW}/{rerun_log.TIP_SUFFIX}"] == hand.t.size + 1
+    for object_id in objects.object_ids():
+        assert rows.get(f"/{rerun_log.OBJECTS}/{object_id}", 0) > 1
+    # One entity per POI, shown at its start and hidden at its end.
+    positions = column(recording, "/" + rerun_log.POIS_HAND, "positions")[0]
+    assert isinstance(positions, list)
+    n_hand_pois = len(positions)
+    assert n_hand_pois > 0
+    for k in range(n_hand_pois):
+        assert rows[f"/{rerun_log.POIS_HAND}/{k}"] == 2
+    assert rows[f"/{rerun_log.IMU}/hand/acc"] == 50 + 1
+
+
+def test_the_trigger_series_is_a_step_of_the_file(take: Path, recording: Path) -> None:
+    trigger = take_io.read_trigger(take)
+    assert trigger is not None
+    values = [v[0] if isinstance(v, list) else v for v in column(recording, "/trigger", "scalars")]
+    # Each change is two samples (old value, new value) at the change time.
+    assert values[0] == float(trigger.pressed[0])
+    changes = int(np.count_nonzero(np.diff(np.asarray(values)) != 0))
+    assert changes == trigger.t.size - 1
+
+
+def test_the_file_carries_the_blueprint(recording: Path) -> None:
+    reader = rr.chunk.RrdReader(recording)
+    assert [r.recording_id for r in reader.recordings()] == [recording.parent.name]
+    assert len(reader.blueprints()) == 1
+
+
+def test_a_folder_without_hand_is_a_clear_error(tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(TakeError, match=r"hand\.csv"):
+        rerun_log.write_take_recording(tmp_path / "empty")
+    assert not (tmp_path / "empty" / rerun_log.RECORDING_FILE).exists()
+    assert not list((tmp_path / "empty").iterdir())
+
+
+def test_view_finds_the_recording_or_names_what_is_missing(
+    take: Path, recording: Path, tmp_path: Path
+) -> None:
+    assert recording_path(take) == recording
+    command = viewer_command(recording, web=False)
+    assert command[-1] == str(recording)
+    with pytest.raises(TakeError, match=r"recording\.rrd"):
+        recording_path(tmp_path)
+    assert main(["view", str(tmp_path)]) == 2
