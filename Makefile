@@ -28,15 +28,10 @@ $(ROS_STAMP): $(STAMP)
 
 ros: $(ROS_STAMP)
 
-DEMO_TAKE := logs/demo-task3
-
+# The whole cell simulated (Table I task 3): record, correct, plan, replay corrected and
+# uncorrected on the mock Sawyer; the take and its recording.rrd land in logs/demo-task3-seed0.
 demo: $(STAMP)
-	$(BIN)/teach simulate $(DEMO_TAKE) --task 3 --seed 0
-	$(BIN)/teach correct $(DEMO_TAKE)
-	$(BIN)/teach score $(DEMO_TAKE)
-	$(BIN)/teach plan $(DEMO_TAKE)
-	$(BIN)/teach replay $(DEMO_TAKE) --robot mock
-	-$(BIN)/teach replay $(DEMO_TAKE) --robot mock --uncorrected  # expected to fail: IMU only
+	$(BIN)/teach demo
 
 test: $(STAMP) $(ROS_STAMP)
 	$(BIN)/python -m pytest -q

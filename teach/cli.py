@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "plan": "teach.commands.plan",
     "replay": "teach.commands.replay",
     "view": "teach.commands.view",
+    "demo": "teach.commands.demo",
 }
 
 

@@ -1,0 +1,60 @@
+"""``teach demo``: the simulated cell end to end, into a take folder with its recording."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import rerun as rr
+
+from teach import rerun_log
+from teach.cli import main
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, Path]:
+    logs = tmp_path_factory.mktemp("logs")
+    status = main(["demo", "--task", "3", "--seed", "0", "--logs", str(logs)])
+    return status, logs / "demo-task3-seed0"
+
+
+def test_the_demo_succeeds_and_writes_the_take_folder(demo_run: tuple[int, Path]) -> None:
+    status, folder = demo_run
+    assert status == 0
+    for name in (
+        "hand.csv",
+        "objects.csv",
+        "trigger.csv",
+        "corrected.csv",
+        "correction.json",
+        "program.json",
+        "trajectory.csv",
+        "take.json",
+        "raw/session.jsonl",
+        rerun_log.RECORDING_FILE,
+    ):
+        assert (folder / name).is_file(), name
+    meta = json.loads((folder / "take.json").read_text())
+    assert meta["task"] == 3 and meta["seed"] == 0 and "pipeline" in meta["config"]
+
+
+def test_the_recording_has_the_executed_robot_pose(demo_run: tuple[int, Path]) -> None:
+    _, folder = demo_run
+    store = rr.chunk.RrdReader(folder / rerun_log.RECORDING_FILE).stream().collect()
+    rows: dict[str, int] = {}
+    for chunk in store.stream():
+        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    for entity in (rerun_log.ROBOT_EXECUTED, rerun_log.ROBOT_PLANNED, rerun_log.HAND_CORRECTED):
+        assert rows.get(f"/{entity}/{rerun_log.TIP_SUFFIX}", 0) > 100, entity
+    assert rows.get("/" + rerun_log.SESSION_LOG, 0) >= 5
+
+
+def test_the_demo_replaces_its_own_take_but_nothing_else(
+    demo_run: tuple[int, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "demo-task3-seed0").mkdir()
+    (tmp_path / "demo-task3-seed0" / "hand.csv").write_text("t,x,y,z\n")
+    assert main(["demo", "--logs", str(tmp_path)]) == 2
+    assert "not a `teach demo` take" in capsys.readouterr().err
+    assert (tmp_path / "demo-task3-seed0" / "hand.csv").read_text() == "t,x,y,z\n"
