@@ -39,41 +39,55 @@ def dbscan_labels_multi(
     n = scaled.shape[0]
     if n == 0:
         return [np.zeros(0, dtype=np.int64) for _ in epsilons]
+    order = np.argsort(epsilons)
+    sorted_eps = np.asarray(epsilons, dtype=np.float64)[order]
     graph = (
-        NearestNeighbors(radius=max(epsilons))
+        NearestNeighbors(radius=float(sorted_eps[-1]))
         .fit(scaled)
-        .radius_neighbors_graph(scaled, mode="distance", sort_results=True)
+        .radius_neighbors_graph(scaled, mode="distance")
     )
-    rows = np.repeat(np.arange(n), np.diff(graph.indptr))
-    out: list[IntArray] = []
-    for epsilon in epsilons:
-        keep = graph.data <= epsilon
-        r, c, d = rows[keep], graph.indices[keep], graph.data[keep]
-        degree = np.bincount(r, minlength=n)  # the point itself is in its own row
-        core = degree >= min_pts
+    rows = np.repeat(np.arange(n, dtype=np.int32), np.diff(graph.indptr))
+    cols = graph.indices.astype(np.int32, copy=False)
+    # Edge e counts for every ε ≥ its distance: the first such ε in sorted order.
+    bucket = np.searchsorted(sorted_eps, graph.data, side="left").astype(np.int16)
+    k_count = sorted_eps.shape[0]
+    degree = np.bincount(rows.astype(np.int64) * k_count + bucket, minlength=n * k_count)
+    degree = degree.reshape(n, k_count).cumsum(axis=1)  # the point itself is in its own row
+    upper = rows < cols  # each undirected edge once
+    r, c, b, d = rows[upper], cols[upper], bucket[upper], graph.data[upper]
+    del graph, rows, cols, bucket, upper
+    labels_sorted: list[IntArray] = []
+    for k in range(k_count):
+        core = degree[:, k] >= min_pts
         labels = np.full(n, -1, dtype=np.int64)
-        core_edges = core[r] & core[c]
         if core.any():
-            core_index = np.cumsum(core) - 1
-            m = int(core.sum())
+            within = b <= k
+            core_core = within & core[r] & core[c]
             adjacency = csr_matrix(
-                (
-                    np.ones(int(core_edges.sum())),
-                    (core_index[r[core_edges]], core_index[c[core_edges]]),
-                ),
-                shape=(m, m),
+                (np.ones(int(core_core.sum()), dtype=np.int8), (r[core_core], c[core_core])),
+                shape=(n, n),
             )
             _, component = connected_components(adjacency, directed=False)
-            labels[core] = component
-            # Border points: non-core with a core neighbour; the nearest core decides.
-            border = ~core[r] & core[c]
-            if border.any():
-                br, bc, bd = r[border], c[border], d[border]
-                order = np.lexsort((bd, br))
-                br, bc = br[order], bc[order]
-                first = np.concatenate([[True], br[1:] != br[:-1]])
-                labels[br[first]] = labels[bc[first]]
-        out.append(labels)
+            # Number the clusters of core points 0, 1, ... in order of first appearance.
+            _, first, inverse = np.unique(component[core], return_index=True, return_inverse=True)
+            rank = np.empty_like(first)
+            rank[np.argsort(first)] = np.arange(first.size)
+            labels[core] = rank[inverse]
+            # Border points: non-core with a core neighbour within ε; the nearest core decides.
+            to_c = within & core[r] & ~core[c]
+            to_r = within & core[c] & ~core[r]
+            border = np.concatenate([c[to_c], r[to_r]])
+            if border.size:
+                source = np.concatenate([r[to_c], c[to_r]])
+                distance = np.concatenate([d[to_c], d[to_r]])
+                by = np.lexsort((distance, border))
+                border, source = border[by], source[by]
+                first_edge = np.concatenate([[True], border[1:] != border[:-1]])
+                labels[border[first_edge]] = labels[source[first_edge]]
+        labels_sorted.append(labels)
+    out: list[IntArray] = [np.empty(0, dtype=np.int64)] * k_count
+    for position, index in enumerate(order):
+        out[int(index)] = labels_sorted[position]
     return out
 
 
@@ -81,19 +95,21 @@ def pois_from_labels(
     t: FloatArray, p: FloatArray, labels: IntArray, object_id: int | None = None
 ) -> list[Poi]:
     """One POI per cluster: ``[min t, mean P, max t]`` on the original values (eq. 5)."""
-    pois: list[Poi] = []
-    for label in np.unique(labels):
-        if label < 0:
-            continue
-        mask = labels == label
-        pois.append(
-            Poi(
-                s=float(t[mask].min()),
-                P=p[mask].mean(axis=0),
-                e=float(t[mask].max()),
-                object_id=object_id,
-            )
-        )
+    clustered = labels >= 0
+    if not clustered.any():
+        return []
+    lab, tt, pp = labels[clustered], t[clustered], p[clustered]
+    order = np.argsort(lab, kind="stable")
+    lab, tt, pp = lab[order], tt[order], pp[order]
+    starts = np.concatenate([[0], np.nonzero(np.diff(lab))[0] + 1])
+    counts = np.diff(np.concatenate([starts, [lab.size]]))
+    s_min = np.minimum.reduceat(tt, starts)
+    e_max = np.maximum.reduceat(tt, starts)
+    means = np.add.reduceat(pp, starts, axis=0) / counts[:, None]
+    pois = [
+        Poi(s=float(s_min[k]), P=means[k], e=float(e_max[k]), object_id=object_id)
+        for k in range(starts.size)
+    ]
     pois.sort(key=lambda poi: poi.s)
     return pois
 

@@ -118,11 +118,14 @@ def select_pois(hand: list[Poi], objects: list[Poi], params: PipelineParams) -> 
     registration: Registration | None = None
     while hand_kept and object_kept:
         H, O = H_all[hand_kept], O_all[object_kept]
+        # One POI less changes the registration little: after the first step, start from
+        # the previous solution only.
         registration = register(
             O[:, 1:4], H[:, 1:4],
             sigma=params.kernel_sigma, heading_span=params.registration_heading_span,
             max_shift=params.registration_max_shift,
-            starts=params.registration_starts, initial=registration,
+            starts=params.registration_starts if registration is None else 0,
+            initial=registration,
         )  # fmt: skip
         # G, σ of the complete sets H' and O (see the module docstring), then the subsets.
         h_all, o_all = scale_together(transformed(H_all, registration), O_all)

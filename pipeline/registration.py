@@ -62,13 +62,16 @@ def register(
     The search is bounded by what an inertial estimate can be wrong by: the heading by at
     most ``heading_span`` (rad) and the hand POIs' centroid by at most ``max_shift`` (m)
     per axis. Inside those bounds the cost is not convex, so SLSQP (bounded) starts from
-    ``starts`` headings spread over the span (and from ``initial`` when given); the
+    ``starts`` headings spread over the span (one start: no heading error; none: only
+    ``initial``) and from ``initial`` when given; the
     lowest cost wins. The rotation is parametrised about the centroid ``c`` of ``H``
     (``Rz(θ)(H − c) + c + S``), which is the same transform with a better-scaled,
     physically bounded translation ``S``; the result is returned as ``Rz(θ) H + T``.
     """
     if O.shape[0] == 0 or H.shape[0] == 0:
         raise ValueError("registration needs at least one object and one hand POI")
+    if starts < 1 and initial is None:
+        raise ValueError("registration needs a start: starts >= 1 or an initial solution")
     c = H.mean(axis=0)
     Hc = H - c
 
@@ -80,8 +83,8 @@ def register(
         value, grad = kernel_correlation_cost(x, O - c, Hc, sigma)
         return value / scale, grad / scale
 
-    candidates = [np.array([theta, 0.0, 0.0, 0.0]) for theta in
-                  np.linspace(-heading_span, heading_span, max(1, starts))]  # fmt: skip
+    headings = np.linspace(-heading_span, heading_span, starts) if starts > 1 else np.zeros(1)
+    candidates = [np.array([theta, 0.0, 0.0, 0.0]) for theta in headings[: max(0, starts)]]
     if initial is not None:
         shift = initial.T + rz(initial.theta) @ c - c
         if abs(initial.theta) <= heading_span and np.all(np.abs(shift) <= max_shift):
