@@ -89,6 +89,8 @@ class ProgramConfig:
     #                              known; −90° puts right_j6 near the middle of its range
     yaw_symmetry: float = math.pi / 2  # rad, the cube's symmetry: yaw is folded modulo this
     gripper_dwell: float = 0.4  # s, the robot holds still while the pinch closes/opens
+    transfer_height: float = 0.25  # m, the move-to-start and the retreat to rest pass this
+    #                                high above the table
 
     def __post_init__(self) -> None:
         _positive("program.approach_height", self.approach_height)
@@ -100,6 +102,7 @@ class ProgramConfig:
             raise ValueError("program.default_yaw must be finite")
         _positive("program.yaw_symmetry", self.yaw_symmetry)
         _non_negative("program.gripper_dwell", self.gripper_dwell)
+        _positive("program.transfer_height", self.transfer_height)
 
 
 @dataclass(frozen=True, kw_only=True)

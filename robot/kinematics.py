@@ -16,6 +16,7 @@ null space pulls towards the seed so successive waypoints stay on one branch.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +59,9 @@ JOINT_NAMES: tuple[str, ...] = tuple(j.name for j in SAWYER_JOINTS)
 N_JOINTS = len(SAWYER_JOINTS)
 NEUTRAL_POSE: tuple[float, ...] = (0.00, -1.18, 0.00, 2.18, 0.00, 0.57, 3.3161)
 
+_EYE3 = np.eye(3)
+_EYE6 = np.eye(6)
+_EYE7 = np.eye(7)
 LOWER = np.array([j.lower for j in SAWYER_JOINTS])
 UPPER = np.array([j.upper for j in SAWYER_JOINTS])
 VELOCITY = np.array([j.velocity for j in SAWYER_JOINTS])
@@ -165,6 +169,11 @@ class SawyerKinematics:
         tool = np.eye(4)
         tool[:3, 3] = offset
         self._hand_tool = hand @ tool  # right_l6 → tool tip (orientation of right_hand)
+        # The same chain as Python floats, for forward_with_jacobian.
+        self._chain_r = [tuple(tuple(row) for row in o[:3, :3].tolist()) for o in self._origins]
+        self._chain_t = [tuple(o[:3, 3].tolist()) for o in self._origins]
+        self._hand_t = tuple(self._hand_tool[:3, 3].tolist())
+        self._hand_r = self._hand_tool[:3, :3].copy()
 
     # ----------------------------------------------------------------------------- FK
     def forward(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -183,21 +192,30 @@ class SawyerKinematics:
         single = joints.ndim == 1
         qs = joints.reshape(-1, N_JOINTS)
         n = qs.shape[0]
-        pose = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-        rz = np.zeros((n, 4, 4))
-        rz[:, 2, 2] = 1.0
-        rz[:, 3, 3] = 1.0
+        # Columns of the rotation as (N, 3) arrays: x, y, z axes of the current frame.
+        cols = [np.tile(e, (n, 1)) for e in np.eye(3)]
+        pos = np.zeros((n, 3))
         for i in range(N_JOINTS):
-            c, s = np.cos(qs[:, i]), np.sin(qs[:, i])
-            rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
-            pose = pose @ self._origins[i] @ rz
-        pose = pose @ self._hand_tool
+            o_r, o_t = self._origins[i, :3, :3], self._origins[i, :3, 3]
+            pos += cols[0] * o_t[0] + cols[1] * o_t[1] + cols[2] * o_t[2]
+            b = [cols[0] * o_r[0, k] + cols[1] * o_r[1, k] + cols[2] * o_r[2, k] for k in range(3)]
+            c, s = np.cos(qs[:, i])[:, None], np.sin(qs[:, i])[:, None]
+            cols = [c * b[0] + s * b[1], c * b[1] - s * b[0], b[2]]  # · Rz(q)
+        h_r, h_t = self._hand_tool[:3, :3], self._hand_tool[:3, 3]
+        pos += cols[0] * h_t[0] + cols[1] * h_t[1] + cols[2] * h_t[2]
+        rot = np.stack(
+            [cols[0] * h_r[0, k] + cols[1] * h_r[1, k] + cols[2] * h_r[2, k] for k in range(3)],
+            axis=2,
+        )
         if single:
-            return pose[0, :3, 3].copy(), pose[0, :3, :3].copy()
-        return pose[:, :3, 3].copy(), pose[:, :3, :3].copy()
+            return pos[0].copy(), rot[0].copy()
+        return pos, rot
 
     def forward_with_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Tool pose and the geometric Jacobian at one configuration.
+
+        Written with Python floats (no small-array numpy calls): it is the inner loop of
+        IK, and this is three times faster than the same chain with 4×4 arrays.
 
         Returns
         -------
@@ -205,23 +223,49 @@ class SawyerKinematics:
         rotation : (3, 3)
         jacobian : (6, 7); rows 0–2 linear velocity (m/rad), rows 3–5 angular velocity.
         """
-        pose = np.eye(4)
-        axes = np.empty((N_JOINTS, 3))
-        points = np.empty((N_JOINTS, 3))
-        for i in range(N_JOINTS):
-            pose = pose @ self._origins[i]
-            axes[i] = pose[:3, 2]
-            points[i] = pose[:3, 3]
-            c, s = math.cos(q[i]), math.sin(q[i])
-            rot = pose[:3, :2].copy()
-            pose[:3, 0] = c * rot[:, 0] + s * rot[:, 1]
-            pose[:3, 1] = -s * rot[:, 0] + c * rot[:, 1]
-        pose = pose @ self._hand_tool
-        tip = pose[:3, 3]
+        a00 = a11 = a22 = 1.0
+        a01 = a02 = a10 = a12 = a20 = a21 = 0.0
+        px = py = pz = 0.0
+        axes: list[tuple[float, float, float]] = []
+        points: list[tuple[float, float, float]] = []
+        for (o0, o1, o2), (tx, ty, tz), angle in zip(self._chain_r, self._chain_t, q):
+            px += a00 * tx + a01 * ty + a02 * tz
+            py += a10 * tx + a11 * ty + a12 * tz
+            pz += a20 * tx + a21 * ty + a22 * tz
+            # B = A · O (the joint origin), then A = B · Rz(q).
+            b00 = a00 * o0[0] + a01 * o1[0] + a02 * o2[0]
+            b01 = a00 * o0[1] + a01 * o1[1] + a02 * o2[1]
+            b02 = a00 * o0[2] + a01 * o1[2] + a02 * o2[2]
+            b10 = a10 * o0[0] + a11 * o1[0] + a12 * o2[0]
+            b11 = a10 * o0[1] + a11 * o1[1] + a12 * o2[1]
+            b12 = a10 * o0[2] + a11 * o1[2] + a12 * o2[2]
+            b20 = a20 * o0[0] + a21 * o1[0] + a22 * o2[0]
+            b21 = a20 * o0[1] + a21 * o1[1] + a22 * o2[1]
+            b22 = a20 * o0[2] + a21 * o1[2] + a22 * o2[2]
+            axes.append((b02, b12, b22))
+            points.append((px, py, pz))
+            c, s = math.cos(angle), math.sin(angle)
+            a00, a01, a02 = b00 * c + b01 * s, b01 * c - b00 * s, b02
+            a10, a11, a12 = b10 * c + b11 * s, b11 * c - b10 * s, b12
+            a20, a21, a22 = b20 * c + b21 * s, b21 * c - b20 * s, b22
+        hx, hy, hz = self._hand_t
+        tip = np.array(
+            [
+                px + a00 * hx + a01 * hy + a02 * hz,
+                py + a10 * hx + a11 * hy + a12 * hz,
+                pz + a20 * hx + a21 * hy + a22 * hz,
+            ]
+        )
+        rotation = np.array([[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]]) @ self._hand_r
+        axis = np.array(axes)
+        lever = tip - np.array(points)
         jac = np.empty((6, N_JOINTS))
-        jac[:3] = np.cross(axes, tip - points).T
-        jac[3:] = axes.T
-        return tip.copy(), pose[:3, :3].copy(), jac
+        # z × r per joint, written out (np.cross is slow for small arrays).
+        jac[0] = axis[:, 1] * lever[:, 2] - axis[:, 2] * lever[:, 1]
+        jac[1] = axis[:, 2] * lever[:, 0] - axis[:, 0] * lever[:, 2]
+        jac[2] = axis[:, 0] * lever[:, 1] - axis[:, 1] * lever[:, 0]
+        jac[3:] = axis.T
+        return tip, rotation, jac
 
     # ----------------------------------------------------------------------------- IK
     def within_limits(self, q: ArrayLike, margin: float = 0.0) -> bool:
@@ -260,7 +304,7 @@ class SawyerKinematics:
         r_target = np.asarray(rotation, dtype=np.float64)
         if p_target.shape != (3,) or not np.all(np.isfinite(p_target)):
             raise KinematicsError(f"waypoint {label}: position must be 3 finite numbers")
-        if r_target.shape != (3, 3) or not np.allclose(r_target @ r_target.T, np.eye(3), atol=1e-6):
+        if r_target.shape != (3, 3) or np.max(np.abs(r_target @ r_target.T - _EYE3)) > 1e-6:
             raise KinematicsError(f"waypoint {label}: rotation must be a (3, 3) rotation matrix")
         q_seed = _check_q(seed).astype(np.float64)
         if q_seed.shape != (N_JOINTS,):
@@ -268,13 +312,17 @@ class SawyerKinematics:
         cfg = self.ik_config
         lo = self.lower + cfg.joint_margin
         hi = self.upper - cfg.joint_margin
-        starts = [np.clip(q_seed, lo, hi), np.clip(np.array(NEUTRAL_POSE), lo, hi)]
-        rng = np.random.default_rng(7)  # deterministic spread of extra starts
-        for _ in range(cfg.restarts):
-            starts.append(rng.uniform(lo, hi))
+
+        def starts() -> Iterator[FloatArray]:
+            yield np.clip(q_seed, lo, hi)
+            yield np.clip(np.array(NEUTRAL_POSE), lo, hi)
+            rng = np.random.default_rng(7)  # deterministic spread of extra starts
+            for _ in range(cfg.restarts):
+                yield rng.uniform(lo, hi)
+
         best: tuple[float, float] = (math.inf, math.inf)
         total = 0
-        for k, start in enumerate(starts):
+        for k, start in enumerate(starts()):
             q, err_p, err_o, iterations = self._solve(p_target, r_target, start, q_seed, lo, hi)
             total += iterations
             if err_p <= cfg.position_tolerance and err_o <= cfg.orientation_tolerance:
@@ -319,12 +367,13 @@ class SawyerKinematics:
             free = np.ones(N_JOINTS, dtype=bool)
             for _ in range(3):  # active set: freeze joints at a limit that push outwards
                 jf = jw * free
-                gram = jf @ jf.T + damping2 * np.eye(6)
+                gram = jf @ jf.T + damping2 * _EYE6
                 pinv = np.linalg.solve(gram, jf).T  # (7, 6) damped pseudo-inverse
                 dq = pinv @ error
                 # Null space: drift towards the preferred configuration (continuity).
-                exact = np.linalg.pinv(jf, rcond=1e-6)
-                dq += 0.1 * (np.eye(N_JOINTS) - exact @ jf) @ ((q_pref - q) * free)
+                # The damped pseudo-inverse leaks into the task only by O(λ²), and λ
+                # fades near the solution, so the projector is exact where it matters.
+                dq += 0.1 * (_EYE7 - pinv @ jf) @ ((q_pref - q) * free)
                 blocked = ((q <= lo + 1e-12) & (dq < 0)) | ((q >= hi - 1e-12) & (dq > 0))
                 if not np.any(blocked & free):
                     break

@@ -4,14 +4,18 @@
 each seeded by the previous solution so the arm stays on one branch; an unreachable
 waypoint is an :class:`~robot.errors.UnreachableError` naming it. It then adds a
 move-to-start from the robot's current joints and a retreat to the rest pose (both at the
-reduced start speed), times the whole sequence with :mod:`robot.timing`, computes the tool
-tip of every sample, and runs :func:`robot.safety.check_trajectory` — a plan that exists
+reduced start speed, both guided through Cartesian via-points up to the transfer height,
+across and down, so that no long joint move sweeps the tool through the table), times
+the whole sequence with :mod:`robot.timing`, computes the tool tip of every sample, and
+runs :func:`robot.safety.check_trajectory` — a plan that exists
 has passed it. Waypoints outside the workspace or below the table are refused before IK,
 naming the waypoint.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 import time
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -21,7 +25,7 @@ import numpy as np
 from pipeline.types import FloatArray
 from robot.config_robot import RobotConfig
 from robot.errors import SafetyError, SafetyReason
-from robot.kinematics import SawyerKinematics, tool_down
+from robot.kinematics import SawyerKinematics, tool_down, tool_yaw
 from robot.program import Program
 from robot.safety import check_trajectory
 from robot.timing import JointLimits, JointWaypoint, time_path
@@ -116,6 +120,55 @@ def check_waypoints(program: Program, config: RobotConfig) -> None:
                 )
 
 
+def transfer_points(
+    start: FloatArray, end: FloatArray, height: float, spacing: float
+) -> list[FloatArray]:
+    """Cartesian points from ``start`` up to ``height``, across, and down to ``end``.
+
+    Both ends excluded; consecutive points at most ``spacing`` apart. Used for the
+    move-to-start and the retreat to rest, so that a long joint-space move never sweeps
+    the tool through the table or the cubes.
+    """
+    top = max(height, float(start[2]), float(end[2]))
+    corners = [
+        np.asarray(start, dtype=np.float64),
+        np.array([start[0], start[1], top]),
+        np.array([end[0], end[1], top]),
+        np.asarray(end, dtype=np.float64),
+    ]
+    out: list[FloatArray] = []
+    for a, b in itertools.pairwise(corners):
+        length = float(np.linalg.norm(b - a))
+        pieces = max(1, math.ceil(length / spacing))
+        for k in range(1, pieces + 1):
+            out.append(a + (b - a) * (k / pieces))
+    # Drop repeats (zero-length legs) and the end itself.
+    kept: list[FloatArray] = []
+    for point in out[:-1]:
+        previous = kept[-1] if kept else corners[0]
+        if np.linalg.norm(point - previous) > 1e-6:
+            kept.append(point)
+    return kept
+
+
+def _solve_transfer(
+    points: list[FloatArray],
+    yaws: tuple[float, float],
+    kinematics: SawyerKinematics,
+    seed: FloatArray,
+    name: str,
+) -> list[FloatArray]:
+    out: list[FloatArray] = []
+    q = seed
+    for k, point in enumerate(points):
+        share = (k + 1) / (len(points) + 1)
+        yaw = yaws[0] + share * (yaws[1] - yaws[0])
+        solution = kinematics.inverse(point, tool_down(yaw), q, label=f"{name}: via {k + 1}")
+        q = solution.q
+        out.append(q)
+    return out
+
+
 def solve_waypoints(
     program: Program, kinematics: SawyerKinematics, seed: FloatArray
 ) -> tuple[Reach, ...]:
@@ -160,35 +213,51 @@ def plan_program(
     current = np.asarray(current_q, dtype=np.float64)
     check_waypoints(program, config)
     reach = solve_waypoints(program, kinematics, current)
+    pc = config.program
+    rest = np.asarray(config.rest_pose, dtype=np.float64)
+    first, last = program.waypoints[0], program.waypoints[-1]
+    start_tip, start_rot = kinematics.forward(current)
+    rest_tip, rest_rot = kinematics.forward(rest)
+    to_start = _solve_transfer(
+        transfer_points(start_tip, first.position, pc.transfer_height, pc.max_via_spacing),
+        (tool_yaw(start_rot), first.yaw), kinematics, current, "move to start",
+    )  # fmt: skip
+    to_rest = _solve_transfer(
+        transfer_points(last.position, rest_tip, pc.transfer_height, pc.max_via_spacing),
+        (last.yaw, tool_yaw(rest_rot)), kinematics, reach[-1].q, "retreat to rest",
+    )  # fmt: skip
+    slow = tc.start_speed
     joint_wps: list[JointWaypoint] = [
         JointWaypoint(q=current, label="start (current joints)", stop=True)
     ]
+    joint_wps += [
+        JointWaypoint(q=q, label=f"move to start: via {k + 1}", speed=slow)
+        for k, q in enumerate(to_start)
+    ]
+    n_program = len(program.waypoints)
     for i, (wp, r) in enumerate(zip(program.waypoints, reach)):
         direction: Literal["next", "previous"] | None = None
         if i > 0 and wp.kind == "approach":
             direction = "next"  # vertical descent: velocity along it (straight segment)
-        elif i > 0 and wp.kind == "retreat":
+        elif i + 1 < n_program and wp.kind == "retreat":
             direction = "previous"
         joint_wps.append(
             JointWaypoint(
                 q=r.q,
                 label=wp.label,
-                stop=wp.stop or i == 0,
-                hold=config.program.gripper_dwell if wp.gripper else 0.0,
+                # The task starts and ends at rest: the transfers run at another speed.
+                stop=wp.stop or i == 0 or i + 1 == n_program,
+                hold=pc.gripper_dwell if wp.gripper else 0.0,
                 gripper=wp.gripper,
                 direction=direction,
-                speed=tc.start_speed if i == 0 else 1.0,
+                speed=slow if i == 0 else 1.0,
             )
         )
-    rest = np.asarray(config.rest_pose, dtype=np.float64)
-    joint_wps[-1] = JointWaypoint(
-        q=joint_wps[-1].q,
-        label=joint_wps[-1].label,
-        stop=True,
-        hold=joint_wps[-1].hold,
-        gripper=joint_wps[-1].gripper,
-    )
-    joint_wps.append(JointWaypoint(q=rest, label="rest pose", stop=True, speed=tc.start_speed))
+    joint_wps += [
+        JointWaypoint(q=q, label=f"retreat to rest: via {k + 1}", speed=slow)
+        for k, q in enumerate(to_rest)
+    ]
+    joint_wps.append(JointWaypoint(q=rest, label="rest pose", stop=True, speed=slow))
     limits = robot_limits(kinematics, config).scaled(factor)
     timed = time_path(joint_wps, limits, rate=tc.command_rate, via_fraction=tc.via_velocity)
     tip, _ = kinematics.forward(timed.q)

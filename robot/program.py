@@ -386,9 +386,10 @@ def build_program(
         if i + 1 == len(events):
             break
         nxt = events[i + 1]
-        mask = (trajectory.t > event.t) & (trajectory.t < nxt.t)
-        times = trajectory.t[mask]
-        points = trajectory.p[mask]
+        lo = int(np.searchsorted(trajectory.t, event.t, side="right"))
+        hi = int(np.searchsorted(trajectory.t, nxt.t, side="left"))
+        times = trajectory.t[lo:hi]
+        points = trajectory.p[lo:hi]
         far = (np.linalg.norm(points - point, axis=1) >= pc.clear_radius) & (
             np.linalg.norm(points - nxt.position, axis=1) >= pc.clear_radius
         )
@@ -430,14 +431,7 @@ def build_program(
 
 def _runs(mask: np.ndarray) -> list[slice]:
     """Contiguous runs of True in ``mask`` as slices."""
-    out: list[slice] = []
-    start: int | None = None
-    for i, value in enumerate(mask):
-        if value and start is None:
-            start = i
-        elif not value and start is not None:
-            out.append(slice(start, i))
-            start = None
-    if start is not None:
-        out.append(slice(start, len(mask)))
-    return out
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    starts = np.nonzero(edges == 1)[0]
+    ends = np.nonzero(edges == -1)[0]
+    return [slice(int(a), int(b)) for a, b in zip(starts, ends)]

@@ -291,12 +291,9 @@ def time_path(
         assert traj is not None
         q1, target_v = points[k], velocities[k]
         steps = round(traj.duration / dt)
-        times = np.arange(1, steps + 1) * dt
-        q = np.empty((steps, 7))
-        v = np.empty((steps, 7))
-        a = np.empty((steps, 7))
-        for i, t in enumerate(times):
-            q[i], v[i], a[i] = traj.at_time(min(t, traj.duration))
+        times = np.minimum(np.arange(1, steps + 1) * dt, traj.duration).tolist()
+        states = np.array([traj.at_time(t) for t in times]).reshape(steps, 3, 7)
+        q, v, a = states[:, 0].copy(), states[:, 1].copy(), states[:, 2].copy()
         if steps:
             q[-1], v[-1], a[-1] = q1, target_v, 0.0  # exact end state (sub-µrad round-off)
         chunks_q.append(q)
