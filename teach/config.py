@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+from drivers.camera.config_camera import CameraConfig
 from drivers.imu.config_imu import ImuConfig
 from drivers.trigger.config_trigger import TriggerConfig
 from pipeline.inertial import InertialParams
@@ -32,6 +33,7 @@ SECTIONS: dict[str, type] = {
     "imu": ImuConfig,
     "inertial": InertialParams,
     "trigger": TriggerConfig,
+    "camera": CameraConfig,
 }
 
 T = TypeVar("T")
