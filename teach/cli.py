@@ -25,6 +25,9 @@ COMMANDS: dict[str, str] = {
     "replay": "teach.commands.replay",
     "view": "teach.commands.view",
     "demo": "teach.commands.demo",
+    "session": "teach.commands.session",
+    "reprocess": "teach.commands.reprocess",
+    "takes": "teach.commands.takes",
 }
 
 

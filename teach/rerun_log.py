@@ -439,7 +439,10 @@ def log_take_folder(
         for line in session_log.read_text().splitlines():
             if line.strip():
                 entry = json.loads(line)
-                log_session_event(rec, float(entry["t"]), str(entry["text"]))
+                text = entry.get("text") or f"state: {entry.get('state')}"
+                if "text" in entry and "state" in entry:
+                    text = f"[{entry['state']}] {text}"
+                log_session_event(rec, float(entry["t"]), str(text))
         rec.reset_time()
         logged.append("raw/session.jsonl")
     return logged

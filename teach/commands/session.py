@@ -1,0 +1,201 @@
+"""``teach session --sim``: record a take through the session state machine, live.
+
+connect → health check → calibration → armed → recording → correcting → review →
+replay → done, shown live in the terminal (rich) and appended to ``raw/session.jsonl``.
+The raw streams are written crash-safe while they arrive (:mod:`teach.session`); the
+take is then recomputed from them (:mod:`teach.reprocess`), planned, and — after
+confirmation — replayed on the mock Sawyer. Ctrl-C in any state ends with data kept.
+
+On a terminal, Enter starts the recording (q quits) and after the take the operator
+keeps or discards it; without a terminal nothing is asked (the take is kept, the
+replay runs only with ``--yes``).
+
+Only the simulated cell (``--sim``) is wired: the camera has no driver yet, and the
+session does not start without a camera (``--force`` does not help without a driver).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from rich.console import Console, Group
+from rich.live import Live
+from rich.table import Table
+from rich.text import Text
+
+from robot.config_robot import RobotConfig
+from teach import __version__, rerun_log, session
+from teach.cli import add_config_arguments, main
+from teach.commands.demo import replay
+from teach.config import load_config
+from teach.errors import TeachError
+from teach.reprocess import reprocess
+from teach.session import Recorder, SimulatedCell, State, StateMachine
+
+HELP = "record a take through the session state machine (only --sim is wired yet)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``teach session``."""
+    parser.add_argument("--sim", action="store_true", help="the simulated cell (twins)")
+    parser.add_argument("--task", type=int, default=3, help="Table I task of the scripted operator")
+    parser.add_argument("--seed", type=int, default=0, help="layout and noise seed")
+    parser.add_argument(
+        "--speed", type=float, default=1.0, help="simulated time runs this many times faster"
+    )
+    parser.add_argument("--logs", type=Path, default=Path("logs"), help="folder of the takes")
+    parser.add_argument("--take-id", help="take folder name (default: date and time)")
+    parser.add_argument("--yes", action="store_true", help="replay on the mock without asking")
+    parser.add_argument("--force", action="store_true", help="record despite a failed check")
+    add_config_arguments(parser)
+
+
+def _ask(console: Console, prompt: str, interactive: bool, default: str) -> str:
+    """A one-key answer read from the terminal itself; ``default`` when not interactive."""
+    if not interactive:
+        return default
+    console.print(prompt, end="")
+    try:
+        return sys.stdin.readline().strip().lower() or default
+    except EOFError:
+        return default
+
+
+def status_view(machine: StateMachine, recorder: Recorder, take_t: float) -> Group:
+    """Current state, elapsed time, take time and per-stream health."""
+    head = Text.assemble(
+        ("state ", "dim"),
+        (machine.state.value, "bold cyan"),
+        f"   elapsed {machine.elapsed:6.1f} s   take time {take_t:6.1f} s",
+    )
+    table = Table(show_edge=False)
+    for name in ("stream", "received", "dropped", "last t (s)"):
+        table.add_column(name, justify="right" if name != "stream" else "left")
+    for health in recorder.health.values():
+        table.add_row(
+            health.name, str(health.received), str(health.dropped), f"{health.last_t:.2f}"
+        )
+    return Group(head, table)
+
+
+def health_check(cell: SimulatedCell, console: Console, force: bool) -> list[str]:
+    """Name every missing stream; raise unless ``force`` when the IMUs or camera are missing."""
+    problems = []
+    streams = {s.stream for s in cell.samples}
+    segments = {s.row[1] for s in cell.samples if s.stream == "imu"}
+    for segment in ("upper_arm", "forearm", "hand"):
+        if segment not in segments:
+            problems.append(f"IMU {segment}: no samples")
+    if "objects" not in streams:
+        problems.append("camera: no marker detections")
+    if "trigger" not in streams:
+        problems.append("trigger: silent")
+    for problem in problems:
+        console.print(f"  [red]health:[/red] {problem}")
+    if not problems:
+        console.print("  health: 3 IMUs, camera, trigger and the mock robot answer")
+    essential = [p for p in problems if p.startswith(("IMU", "camera"))]
+    if essential and not force:
+        raise TeachError(f"health check failed: {'; '.join(essential)} (--force to record)")
+    return problems
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run one take through the states; return 0 when it was kept and corrected."""
+    console = Console()
+    if not args.sim:
+        raise TeachError(
+            "hardware session: the camera has no driver yet (drivers/camera is empty); "
+            "run `teach session --sim` for the simulated cell"
+        )
+    if not args.speed > 0:
+        raise TeachError(f"--speed must be > 0, got {args.speed}")
+    interactive = sys.stdin.isatty() and console.is_terminal
+    take_id = args.take_id or datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    folder: Path = args.logs / take_id
+    if folder.exists():
+        raise TeachError(f"{folder}: a take of this id exists already")
+    (folder / session.RAW).mkdir(parents=True)
+    machine = StateMachine(folder)
+    config = load_config(args.config, args.overrides)
+    cell = SimulatedCell.table_task(args.task, args.seed)
+    session.write_take_json(
+        folder,
+        {
+            "take_id": take_id,
+            "source": "teach session --sim",
+            "start_time": datetime.now(UTC).isoformat(),
+            "software_version": __version__,
+            "sensors": cell.meta,
+            "config": config.raw,
+            "calibration_start": cell.calibration_start,
+            "speed": args.speed,
+        },
+    )
+    recorder = Recorder(folder)
+    try:
+        machine.go(State.HEALTH_CHECK)
+        health_check(cell, console, args.force)
+        machine.go(State.CALIBRATION, "hold the still pose")
+        if _ask(console, "Enter: start (q: quit) ", interactive, "") == "q":
+            machine.go(State.DONE, "quit before recording")
+            return 0
+        calibration_end = cell.calibration_start + 2.0
+        stream_t0 = cell.samples[0].t
+        session.write_take_json(folder, {"stream_start_wall": time.time(), "stream_t0": stream_t0})
+        last_view = 0.0
+        live = Live(console=console, auto_refresh=False, transient=not interactive)
+        with live:
+            for sample in cell.stream(args.speed):
+                if machine.state is State.CALIBRATION and sample.t >= calibration_end:
+                    machine.go(State.ARMED)
+                if machine.state is State.ARMED and sample.t >= 0.0:
+                    machine.go(State.RECORDING, "the operator starts the demonstration")
+                recorder.write(sample)
+                now = time.monotonic()
+                if interactive and now - last_view > 0.25:
+                    live.update(status_view(machine, recorder, sample.t), refresh=True)
+                    last_view = now
+        recorder.close()
+        console.print(status_view(machine, recorder, cell.samples[-1].t))
+        answer = _ask(console, "k: keep, d: discard [k] ", interactive, "k")
+        if answer == "d":
+            machine.go(State.DONE, "take discarded")
+            shutil.rmtree(folder)
+            console.print(f"discarded {folder}")
+            return 1
+        machine.go(State.CORRECTING)
+        counts = reprocess(folder, config=args.config, overrides=args.overrides)
+        machine.note(f"recomputed from raw/: {counts}")
+        machine.go(State.REVIEW)
+        if main(["plan", str(folder)]) != 0:
+            machine.go(State.DONE, "the plan was refused")
+            return 1
+        rrd = folder / rerun_log.RECORDING_FILE
+        console.print(f"review: `teach view {folder}` ({rrd})")
+        do_replay = args.yes or _ask(console, "replay on the mock? [y/N] ", interactive, "n") == "y"
+        if not do_replay:
+            machine.go(State.DONE, "replay skipped")
+            rerun_log.write_take_recording(folder)
+            return 0
+        machine.go(State.REPLAY, "mock Sawyer")
+        robot: RobotConfig = config.section("robot")
+        result = replay(folder, robot, uncorrected=False)
+        verdict = "success" if result.outcome.success else "failure"
+        session.write_take_json(folder, {"verdict": verdict})
+        machine.go(State.DONE, f"replay: {verdict}")
+        rerun_log.write_take_recording(folder, executed=result.executed)
+        console.print(f"replay on the mock: {verdict}; recording {rrd}")
+        return 0 if result.outcome.success else 1
+    except KeyboardInterrupt:
+        recorder.close()
+        machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
+        console.print(f"interrupted; the raw streams are kept in {folder / session.RAW}")
+        return 130
+    finally:
+        recorder.close()
