@@ -44,13 +44,18 @@ def _read_table(
     """Read a CSV with a header row; check the columns. Returns (header, rows)."""
     if not path.is_file():
         raise TakeError(path, "file not found")
-    with path.open(newline="") as handle:
-        reader = csv.reader(handle)
-        try:
-            header = [name.strip() for name in next(reader)]
-        except StopIteration:
-            raise TakeError(path, "file is empty (no header row)") from None
-        rows = list(reader)
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            try:
+                header = [name.strip() for name in next(reader)]
+            except StopIteration:
+                raise TakeError(path, "file is empty (no header row)") from None
+            rows = list(reader)
+    except csv.Error as err:
+        raise TakeError(path, f"not a CSV file: {err}", row=reader.line_num) from err
+    except UnicodeDecodeError as err:
+        raise TakeError(path, f"not UTF-8 text: {err.reason} at byte {err.start}") from err
     for name in required:
         if name not in header:
             raise TakeError(path, f"missing column '{name}' (header: {','.join(header)})", row=1)
