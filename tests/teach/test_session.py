@@ -1,0 +1,137 @@
+"""The session: state machine, crash-safe raw streams, SIGKILL mid-take and reprocess."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from teach import rerun_log, session
+from teach import take as take_io
+from teach.cli import main
+from teach.errors import TakeError, TeachError
+from teach.reprocess import reprocess
+from teach.session import RawWriter, SimulatedCell, State, StateMachine
+
+SPEED = 4.0  # simulated time runs 4x faster in the kill test
+KILL_AT = 22.0  # s of take time: after the first cube's move, before the end (28.5 s)
+
+
+def test_transitions_follow_the_table_and_are_logged(tmp_path: Path) -> None:
+    machine = StateMachine(tmp_path)
+    for state in (State.HEALTH_CHECK, State.CALIBRATION, State.ARMED, State.RECORDING):
+        machine.go(state)
+    with pytest.raises(TeachError, match="recording → replay"):
+        machine.go(State.REPLAY)
+    machine.go(State.DONE, "stopped")
+    entries = [
+        json.loads(line)
+        for line in (tmp_path / session.SESSION_FILE).read_text().split("\n")
+        if line
+    ]
+    assert [e["state"] for e in entries] == [
+        "connect", "health_check", "calibration", "armed", "recording", "done"
+    ]  # fmt: skip
+    assert entries[-1]["text"] == "stopped"
+
+
+def test_a_line_cut_short_by_a_kill_is_dropped(tmp_path: Path) -> None:
+    writer = RawWriter(tmp_path / "s.csv", ("t", "pressed"), interval=0.0)
+    writer.write((0.0, 0))
+    writer.write((1.5, 1))
+    writer.close()
+    with (tmp_path / "s.csv").open("a") as handle:
+        handle.write("2.2,")  # the kill came mid-row
+    assert session.read_raw_csv(tmp_path / "s.csv", ("t", "pressed")) == [
+        ["0.0", "0"],
+        ["1.5", "1"],
+    ]
+    with pytest.raises(TakeError, match="header"):
+        session.read_raw_csv(tmp_path / "s.csv", ("t", "x"))
+
+
+def test_reprocess_without_raw_names_the_folder(tmp_path: Path) -> None:
+    with pytest.raises(TakeError, match="raw"):
+        reprocess(tmp_path)
+    assert main(["reprocess", str(tmp_path)]) == 2
+
+
+def test_without_a_camera_driver_the_hardware_session_refuses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["session", "--logs", str(tmp_path)]) == 2
+    assert "camera" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_session_killed_mid_take_is_recovered_by_reprocess(tmp_path: Path) -> None:
+    """SIGKILL during the recording; reprocess recovers all up to 1 s before the kill."""
+    folder = tmp_path / "killed"
+    command = [
+        sys.executable, "-m", "teach.cli", "session", "--sim", "--task", "3", "--seed", "0",
+        "--speed", str(SPEED), "--logs", str(tmp_path), "--take-id", "killed",
+    ]  # fmt: skip
+    process = subprocess.Popen(
+        command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    try:
+        meta: dict[str, float] = {}
+        deadline = time.monotonic() + 60
+        while "stream_start_wall" not in meta:
+            assert process.poll() is None, process.stderr.read() if process.stderr else ""
+            assert time.monotonic() < deadline, "the session never started streaming"
+            time.sleep(0.05)
+            if (folder / session.TAKE_JSON).is_file():
+                meta = session.read_take_json(folder)
+        kill_wall = meta["stream_start_wall"] + (KILL_AT - meta["stream_t0"]) / SPEED
+        time.sleep(max(0.0, kill_wall - time.time()))
+        killed_at = time.time()
+        os.kill(process.pid, signal.SIGKILL)
+    finally:
+        process.wait()
+    assert process.returncode == -signal.SIGKILL
+    take_t_at_kill = meta["stream_t0"] + (killed_at - meta["stream_start_wall"]) * SPEED
+    guaranteed = take_t_at_kill - 1.0 * SPEED  # one wall second before the kill
+
+    # Every sample the (deterministic) cell produced up to then is on disk, and in order.
+    cell = SimulatedCell.table_task(3, 0)
+    expected_imu = [s.row for s in cell.samples if s.stream == "imu" and s.t <= guaranteed]
+    rows = session.read_raw_csv(folder / session.IMU_FILE, session.IMU_COLUMNS)
+    assert len(rows) >= len(expected_imu) > 0
+    recorded = np.array([[r[0], *r[2:]] for r in rows[: len(expected_imu)]], dtype=float)
+    wanted = np.array([[r[0], *r[2:]] for r in expected_imu], dtype=float)
+    np.testing.assert_allclose(recorded, wanted, rtol=1e-12)
+    assert [r[1] for r in rows[: len(expected_imu)]] == [r[1] for r in expected_imu]
+    n_objects = sum(1 for s in cell.samples if s.stream == "objects" and s.t <= guaranteed)
+    objects = session.read_raw_csv(folder / session.OBJECTS_FILE, session.OBJECT_COLUMNS)
+    assert len(objects) >= n_objects
+    # Not the whole take: the kill really came before the end.
+    assert float(rows[-1][0]) < cell.samples[-1].t
+
+    counts = reprocess(folder)
+    assert counts["imu"] == len(rows)
+    document = json.loads((folder / take_io.CORRECTION_FILE).read_text())
+    assert document["summary"]["N_P"] >= 2
+    corrected = take_io.read_hand_file(folder / take_io.CORRECTED_FILE)
+    assert corrected.t[-1] >= guaranteed - 0.05
+    assert (folder / rerun_log.RECORDING_FILE).is_file()
+
+
+def test_takes_lists_and_deletes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "t1"
+    (folder / "raw").mkdir(parents=True)
+    session.write_take_json(folder, {"source": "test", "verdict": "success"})
+    assert main(["takes", "--logs", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "t1" in out and "success" in out
+    assert main(["takes", "--logs", str(tmp_path), "--delete", "t1"]) == 2  # not a terminal
+    assert folder.is_dir()
+    assert main(["takes", "--logs", str(tmp_path), "--delete", "t1", "--yes"]) == 0
+    assert not folder.exists()
