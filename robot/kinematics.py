@@ -357,7 +357,7 @@ class SawyerKinematics:
             e_o = rotation_error(r_target, rot)
             err_p = float(np.linalg.norm(e_p))
             err_o = float(np.linalg.norm(e_o))
-            if err_p <= cfg.position_tolerance and err_o <= 1e-7:
+            if err_p <= cfg.position_tolerance and err_o <= 1e-6:
                 return q, err_p, err_o, iteration
             error = np.concatenate([e_p, w * e_o])
             # Damping fades near the solution (Gauss–Newton convergence), full when far.
@@ -373,7 +373,8 @@ class SawyerKinematics:
                 # Null space: drift towards the preferred configuration (continuity).
                 # The damped pseudo-inverse leaks into the task only by O(λ²), and λ
                 # fades near the solution, so the projector is exact where it matters.
-                dq += 0.1 * (_EYE7 - pinv @ jf) @ ((q_pref - q) * free)
+                if err_p > 1e-4:  # near the solution it would only cost iterations
+                    dq += 0.1 * (_EYE7 - pinv @ jf) @ ((q_pref - q) * free)
                 blocked = ((q <= lo + 1e-12) & (dq < 0)) | ((q >= hi - 1e-12) & (dq > 0))
                 if not np.any(blocked & free):
                     break

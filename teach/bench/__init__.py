@@ -9,4 +9,5 @@ from __future__ import annotations
 # Name -> module. Add a line here to add a benchmark section.
 SECTIONS: dict[str, str] = {
     "pipeline": "teach.bench.pipeline",
+    "robot": "teach.bench.robot",
 }
