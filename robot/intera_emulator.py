@@ -182,6 +182,116 @@ class ArmModel:
         self.target = self.q.copy()
 
 
+# Wrist camera of the Gazebo model (sawyer-intera.md §7): 752 × 480 mono, f = 613.76 px.
+CAMERA_SIZE = (752, 480)  # px, width × height
+CAMERA_K = (613.760435, 0.0, 365.734985, 0.0, 613.760435, 237.988998, 0.0, 0.0, 1.0)
+CAMERA_D = (-0.442, 0.273, 0.0, 0.0, -0.123)  # plumb_bob k1, k2, p1, p2, k3
+CAMERA_MARKER = 26  # ArUco id (DICT_4X4_50) drawn in the emulated image
+CAMERA_MARKER_PX = 120  # side, px
+CAMERA_MARKER_AT = (300, 180)  # top-left corner, px (x, y)
+
+
+def camera_test_image() -> NDArray[np.uint8]:
+    """A grey 752 × 480 image with one ArUco marker (the emulated wrist camera's view)."""
+    import cv2
+
+    width, height = CAMERA_SIZE
+    image = np.full((height, width), 200, dtype=np.uint8)
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    marker = cv2.aruco.generateImageMarker(dictionary, CAMERA_MARKER, CAMERA_MARKER_PX)
+    x, y = CAMERA_MARKER_AT
+    border = 20  # white quiet zone around the marker
+    image[
+        y - border : y + CAMERA_MARKER_PX + border, x - border : x + CAMERA_MARKER_PX + border
+    ] = 255
+    image[y : y + CAMERA_MARKER_PX, x : x + CAMERA_MARKER_PX] = marker
+    return image
+
+
+class EmulatedCamera:
+    """The wrist camera: IO device ``io/internal_camera/<name>`` and its image topics.
+
+    Streams (10 Hz, mono8 ``image_raw`` and ``camera_info``) once the IO signal
+    ``camera_streaming`` is set true, as the robot's camera node does.
+    """
+
+    def __init__(self, rospy: Any, config: SawyerConfig, msg: dict[str, Any], event: Any) -> None:
+        from sensor_msgs.msg import CameraInfo, Image
+
+        self.rospy, self.config, self._msg, self._event = rospy, config, msg, event
+        self.streaming = False
+        self.acks: list[Any] = []
+        self.frames = 0
+        self._image_cls, self._info_cls = Image, CameraInfo
+        self._image: NDArray[np.uint8] | None = None
+        io = f"/io/internal_camera/{config.camera.name}"
+        ns = config.camera_ns
+        pub = rospy.Publisher
+        self.pub_state = pub(f"{io}/state", msg["IODeviceStatus"], queue_size=10)
+        self.pub_image = pub(f"{ns}/{config.camera.image_topic}", Image, queue_size=1)
+        self.pub_info = pub(f"{ns}/camera_info", CameraInfo, queue_size=1)
+        self.sub = rospy.Subscriber(f"{io}/command", msg["IOComponentCommand"], self._on_command)
+        self.lock = threading.Lock()
+
+    def _on_command(self, msg: Any) -> None:
+        with self.lock:
+            self.acks = [*self.acks, msg.time][-ACK_HISTORY:]
+            try:
+                values = intera_io.parse_set_args(msg.args) if msg.op == "set" else {}
+            except ValueError:
+                return
+            if "camera_streaming" in values and bool(values["camera_streaming"]) != self.streaming:
+                self.streaming = bool(values["camera_streaming"])
+                self._event("camera_streaming", on=self.streaming)
+
+    def publish(self) -> None:
+        """State of the IO device; an image and camera_info while streaming."""
+        with self.lock:
+            streaming, acks = self.streaming, list(self.acks)
+        m = self._msg
+        ready = m["IOStatus"](tag="ready", id="", detail="")
+        signal = intera_io.SignalValue("camera_streaming", "bool", "output", streaming)
+        self.pub_state.publish(
+            m["IODeviceStatus"](
+                time=self.rospy.Time.now(),
+                device=m["IOComponentStatus"](name=self.config.camera.name, status=ready),
+                ports=[],
+                signals=[
+                    m["IODataStatus"](
+                        name=signal.name,
+                        format=intera_io.signal_format(signal),
+                        data=intera_io.signal_data(signal.value),
+                        status=ready,
+                    )
+                ],
+                commands=acks,
+                responses=["" for _ in acks],
+            )
+        )
+        if not streaming:
+            return
+        from robot.sawyer_camera import array_to_image
+
+        if self._image is None:
+            self._image = camera_test_image()
+        stamp = self.rospy.Time.now()
+        frame = f"{self.config.camera.name}_optical"
+        image = array_to_image(self._image, "mono8", self._image_cls())
+        image.header.stamp, image.header.frame_id = stamp, frame
+        info = self._info_cls()
+        info.header.stamp, info.header.frame_id = stamp, frame
+        info.width, info.height = CAMERA_SIZE
+        info.distortion_model = "plumb_bob"
+        info.D = list(CAMERA_D)
+        info.K = list(CAMERA_K)
+        info.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        k = CAMERA_K
+        info.P = [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+        self.pub_info.publish(info)
+        self.pub_image.publish(image)
+        self.frames += 1
+
+
 class InteraEmulator:
     """The emulated node. Create after ``rospy.init_node``; call :meth:`spin`."""
 
@@ -252,6 +362,7 @@ class InteraEmulator:
             sub("/robot/set_super_stop", Empty, self._on_stop),
             sub(f"{io_ns}/command", self._msg["IOComponentCommand"], self._on_io_command),
         ]
+        self.camera = EmulatedCamera(rospy, config, self._msg, self._event)
         self._publish_configs()
 
     # -- helpers ----------------------------------------------------------------------
@@ -463,6 +574,8 @@ class InteraEmulator:
                 self._publish_joints()
             if k % SLOW_EVERY == 0:
                 self._publish_slow()
+        if k % SLOW_EVERY == 0:
+            self.camera.publish()
 
     def spin(self, ready: Any = None) -> None:
         """Run at 100 Hz until :meth:`stop` (absolute deadlines on the monotonic clock)."""
@@ -493,6 +606,7 @@ class InteraEmulator:
                 "stopped": self.stopped,
                 "holding": self.holding,
                 "gripper_position": self.gripper_position,
+                "camera_frames": self.camera.frames,
                 "world": self.world.result() if self.world is not None else None,
             }
 

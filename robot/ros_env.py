@@ -11,6 +11,8 @@ clear error, and sets ``ROS_MASTER_URI`` / ``ROS_IP`` / ``ROS_HOSTNAME`` the way
 from __future__ import annotations
 
 import os
+import socket
+import urllib.parse
 from collections.abc import Mapping, MutableMapping
 from types import ModuleType
 
@@ -111,3 +113,57 @@ def apply_network_environment(
         if key not in values:
             env.pop(key, None)
     env.update(values)
+
+
+def master_unreachable(uri: str, timeout: float) -> str | None:
+    """Return why the master at ``uri`` does not accept connections, or None when it does."""
+    parsed = urllib.parse.urlparse(uri)
+    host, port = parsed.hostname, parsed.port or 11311
+    if not host:
+        return f"ROS_MASTER_URI {uri!r} has no host"
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as err:
+        return f"ROS master {uri} unreachable: {err}"
+    return None
+
+
+def join_ros(network: SawyerNetworkConfig, timeout: float) -> tuple[ModuleType, dict[str, str]]:
+    """Make this process a ROS node of the configured master (once per process).
+
+    rospy allows one node per process: the first call initialises it, with rospy's signal
+    handlers disabled so that Ctrl-C reaches the driver, which then stops the arm; later
+    calls reuse it and must name the same master.
+
+    Returns
+    -------
+    rospy, environment
+        The module and the network variables in force.
+
+    Raises
+    ------
+    BackendError
+        rospy is not installed.
+    RobotConnectionError
+        No master configured, not reachable within ``timeout``, or this process is
+        already a node of another master.
+    """
+    rospy = import_rospy()
+    values = network_environment(network)
+    uri = values["ROS_MASTER_URI"]
+    reason = master_unreachable(uri, timeout)
+    if reason is not None:
+        raise RobotConnectionError(reason)
+    import rosgraph
+
+    if rospy.core.is_initialized():
+        current = rosgraph.get_master_uri()
+        if current.rstrip("/") != uri.rstrip("/"):
+            raise RobotConnectionError(
+                f"this process is already a ROS node of master {current}; cannot join {uri}"
+            )
+    else:
+        apply_network_environment(values)
+        rospy.init_node(network.node_name, argv=[], anonymous=True, disable_signals=True)
+    return rospy, values

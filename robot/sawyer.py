@@ -20,17 +20,15 @@ or Ctrl-C, the driver commands the measured position (hold), disables the motors
 raises :class:`~robot.errors.ExecutionError` saying why. The stream uses absolute
 deadlines on the monotonic clock, so that a late tick does not shift the rest.
 
-rospy allows one node per process: the first :class:`SawyerRobot` initialises it (with
-rospy's signal handlers disabled, so that Ctrl-C reaches us and we can stop the arm);
-later instances in the same process reuse it and must name the same master.
+rospy allows one node per process: :func:`robot.ros_env.join_ros` initialises it once
+(with rospy's signal handlers disabled, so that Ctrl-C reaches us and we can stop the
+arm); later instances in the same process reuse it and must name the same master.
 """
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
-import urllib.parse
 from collections.abc import Callable
 from typing import Any
 
@@ -48,7 +46,7 @@ from robot.errors import (
     RobotTimeoutError,
 )
 from robot.kinematics import SawyerKinematics
-from robot.ros_env import apply_network_environment, import_rospy, network_environment
+from robot.ros_env import join_ros, network_environment
 from robot.sawyer_stream import CommandStream, RobotStatus, abort_reason, describe, plan_stream
 from robot.trajectory import RobotTrajectory
 
@@ -57,20 +55,6 @@ FloatArray = NDArray[np.float64]
 HOLD_TICKS = 3  # hold commands sent on abort, at the command rate
 SETTLE_TIME = 0.3  # s, the last sample is held this long at the end of a replay
 STATE_POLL = 0.01  # s, poll period while waiting for the robot
-
-
-def _master_reachable(uri: str, timeout: float) -> str | None:
-    """Return why the master at ``uri`` cannot be reached, or None when it answers."""
-    parsed = urllib.parse.urlparse(uri)
-    host, port = parsed.hostname, parsed.port or 11311
-    if not host:
-        return f"ROS_MASTER_URI {uri!r} has no host"
-    try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
-    except OSError as err:
-        return f"ROS master {uri} unreachable: {err}"
-    return None
 
 
 class _State:
@@ -172,23 +156,7 @@ class SawyerRobot(Robot):
             No joint state or robot state within ``connect_timeout``.
         """
         cfg = self.sawyer
-        rospy = import_rospy()
-        self._network = network_environment(cfg.network)
-        uri = self._network["ROS_MASTER_URI"]
-        reason = _master_reachable(uri, cfg.connect_timeout)
-        if reason is not None:
-            raise RobotConnectionError(reason)
-        import rosgraph
-
-        if rospy.core.is_initialized():
-            current = rosgraph.get_master_uri()
-            if current.rstrip("/") != uri.rstrip("/"):
-                raise RobotConnectionError(
-                    f"this process is already a ROS node of master {current}; cannot join {uri}"
-                )
-        else:
-            apply_network_environment(self._network)
-            rospy.init_node(cfg.network.node_name, argv=[], anonymous=True, disable_signals=True)
+        rospy, self._network = join_ros(cfg.network, cfg.connect_timeout)
         self._rospy = rospy
         self._state = _State(cfg.joint_names)
         self._make_topics()

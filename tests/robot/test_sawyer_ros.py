@@ -38,12 +38,14 @@ from robot.trajectory import RobotTrajectory
 from teach.cli import main as teach_main
 from teach.commands.plan import make_plan
 from teach.commands.replay import cube_layout
+from teach.config import load_config
 from teach.sim.takes import simulate_table_task, write_take
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
 START_TIMEOUT = 20.0  # s, for a child process to come up (2 cores, cold caches)
-SPEED = 1.0  # speed factor of the replays: a 10.5 s trajectory
+SPEED = 1.0  # speed factor of the replays
+OVERRIDES = ["robot.timing.start_speed=1.0"]  # move-to-start and retreat at full speed too
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -186,7 +188,9 @@ def planned_take(tmp_path_factory: pytest.TempPathFactory) -> PlannedTake:
     folder = tmp_path_factory.mktemp("take") / "task1"
     write_take(folder, simulate_table_task(1, seed=0))
     assert teach_main(["correct", str(folder)]) == 0
-    plan, _ = make_plan(folder, RobotConfig(), speed=SPEED, uncorrected=False)
+    # The configuration `teach replay` loads (config/default.toml), so that the plans agree.
+    config = load_config(overrides=OVERRIDES).section("robot")
+    plan, _ = make_plan(folder, config, speed=SPEED, uncorrected=False)
     layout = cube_layout(folder)
     world = folder.parent / "world.json"
     world.write_text(
@@ -203,14 +207,14 @@ def planned_take(tmp_path_factory: pytest.TempPathFactory) -> PlannedTake:
 def _replay_command(master: Master, take: PlannedTake, *extra: str) -> subprocess.Popen[str]:
     """``teach replay DIR --robot sawyer`` joined to the test master, output piped."""
     network = [
-        "--set",
         f'robot.sawyer.network.master_uri="{master.uri}"',
-        "--set",
         'robot.sawyer.network.ros_ip="127.0.0.1"',
+        *OVERRIDES,
     ]
+    settings = [arg for value in network for arg in ("--set", value)]
     return subprocess.Popen(
         [sys.executable, "-m", "teach.cli", "replay", str(take.folder), "--robot", "sawyer"]
-        + ["--speed", str(SPEED), *network, *extra],
+        + ["--speed", str(SPEED), *settings, *extra],
         env={**master.env, "PYTHONUNBUFFERED": "1", "COLUMNS": "200"},
         cwd=REPO,
         stdout=subprocess.PIPE,
@@ -300,7 +304,7 @@ def test_killed_command_stream_leaves_the_node_holding(
     replay = _replay_command(ros_master, planned_take)
     try:
         _wait_for_line(replay, "sawyer: streaming")
-        time.sleep(1.5)  # mid-way through a 10 s trajectory
+        time.sleep(1.0)  # well before the end of the trajectory
     finally:
         _stop(replay, signal.SIGKILL)
     time.sleep(0.5)  # > the 0.2 s command timeout
@@ -323,11 +327,12 @@ def test_planted_tracking_error_aborts_and_says_why(
     ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
     traj = planned_take.trajectory
-    # Stall the joint that moves most between 0.5 s and 1.5 s into the stream.
-    i0, i1 = int(0.5 * traj.rate), int(1.5 * traj.rate)
-    joint = int(np.argmax(np.abs(traj.q[i1] - traj.q[i0])))
-    assert abs(traj.q[i1, joint] - traj.q[i0, joint]) > 0.3  # so the stall shows within 1 s
-    em = emulator("--stall", f"{joint}@0.5")
+    # Stall, at the start of the first 1 s window in which some joint moves > 0.3 rad, that
+    # joint: its tracking error must then pass the 0.15 rad limit within that second.
+    second = int(traj.rate)
+    travel = np.abs(traj.q[second:] - traj.q[:-second])
+    start, joint = (int(v) for v in np.argwhere(travel > 0.3)[0])
+    em = emulator("--stall", f"{joint}@{start / traj.rate:.2f}")
     lines: list[str] = []
     with _sawyer(ros_master, lines) as robot, pytest.raises(ExecutionError) as caught:
         robot.execute(traj)
@@ -435,3 +440,32 @@ def test_gripper_is_driven_through_its_io_interface(
     assert closed_after_close and not closed_after_open
     values = [e["position_m"] for e in report["events"] if e["kind"] == "gripper"]
     assert values == [0.0, 0.041667]
+
+
+def test_wrist_camera_frames_arrive_with_their_intrinsics(
+    ros_master: Master, emulator: Callable[..., Emulator]
+) -> None:
+    import cv2
+
+    from robot.sawyer_camera import SawyerCameraSource
+
+    em = emulator()
+    config = SawyerConfig(
+        network=SawyerNetworkConfig(master_uri=ros_master.uri, ros_ip="127.0.0.1")
+    )
+    with SawyerCameraSource(config) as camera:
+        first = camera.read()
+        second = camera.read()
+    report = em.stop()
+
+    assert first.image.shape == (480, 752) and first.image.dtype == np.uint8
+    assert first.encoding == "mono8" and second.t > first.t
+    assert first.intrinsics is not None
+    assert first.intrinsics.K[0, 0] == pytest.approx(613.760435)
+    assert first.intrinsics.frame_id == "right_hand_camera_optical"
+    detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50))
+    corners, ids, _ = detector.detectMarkers(first.image)
+    assert ids is not None and ids.ravel().tolist() == [26]
+    np.testing.assert_allclose(corners[0][0][0], [300, 180], atol=1.0)
+    assert {"kind": "camera_streaming", "on": True}.items() <= report["events"][0].items()
+    assert report["camera_frames"] >= 2
