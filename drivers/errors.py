@@ -8,7 +8,8 @@
     ├── DriverOperationError      an operation on an open device failed
     │   └── ProtocolError         the device answered something the protocol does not allow
     ├── DriverTimeoutError        (also TimeoutError) a device did not answer in time
-    └── NotConnectedError         (also ConnectionError) the device is not connected
+    ├── NotConnectedError         (also ConnectionError) the device is not connected
+    └── CalibrationError          (also ValueError) calibration data are insufficient
 
 ``drivers`` imports nothing from ``teach``: the ``teach`` command line catches
 :class:`DriverError` and prints it as one line. Vendor errors (pyserial, python-can,
@@ -44,3 +45,7 @@ class DriverTimeoutError(DriverError, TimeoutError):
 
 class NotConnectedError(DriverError, ConnectionError):
     """The operation needs a connected device."""
+
+
+class CalibrationError(DriverError, ValueError):
+    """A calibration could not be computed from the data given (names what is missing)."""

@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
+from drivers.errors import DriverError
 from teach import __version__
 from teach.errors import TeachError
 
@@ -28,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "session": "teach.commands.session",
     "reprocess": "teach.commands.reprocess",
     "takes": "teach.commands.takes",
+    "calibrate": "teach.commands.calibrate",
 }
 
 
@@ -66,7 +68,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(modules[args.command].run(args))
-    except TeachError as err:
+    except (TeachError, DriverError) as err:
         print(f"teach {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
