@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -53,9 +54,7 @@ class CalibrationResult:
     skipped: dict[str, str] = field(default_factory=dict)
 
 
-def calibrate_charuco(
-    images: Sequence[tuple[str, NDArray[np.uint8] | None]], spec: CharucoSpec
-) -> CalibrationResult:
+def calibrate_charuco(images: Sequence[tuple[str, object]], spec: CharucoSpec) -> CalibrationResult:
     """Calibrate from ``(name, image)`` pairs; images without enough corners are skipped."""
     board = spec.board()
     detector = cv2.aruco.CharucoDetector(board)
@@ -79,7 +78,8 @@ def calibrate_charuco(
             found = 0 if ids is None else len(ids)
             skipped[name] = f"{found} board corners found, {MIN_CORNERS} needed"
             continue
-        obj, img = board.matchImagePoints(corners, ids)
+        # (the stubs want a sequence of corner arrays; a ChArUco corner array is what it takes)
+        obj, img = cast(Any, board).matchImagePoints(corners, ids)
         size = (gray.shape[1], gray.shape[0])
         objects.append(obj.astype(np.float32))
         points.append(img.astype(np.float32))
