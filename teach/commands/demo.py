@@ -55,7 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="layout and noise seed (default 0)")
     parser.add_argument(
-        "--noise", choices=("paper", "hard"), default="paper", help="sensor noise model"
+        "--noise",
+        choices=("paper", "hard"),
+        default="paper",
+        help="sensor noise model of the simulator fallback (the twins model their own)",
     )
     parser.add_argument(
         "--logs", type=Path, default=Path("logs"), help="folder of the takes (default logs/)"
@@ -73,19 +76,33 @@ def _simulator_recorder(folder: Path, task: int, seed: int, noise: str) -> str:
     return "take simulator (teach.sim.takes; the drivers' twins are not wired in yet)"
 
 
-def recorder() -> Recorder:
-    """The drivers engineer's twin-take recorder if it exists, else the take simulator.
+def _twin_recorder(folder: Path, task: int, seed: int, noise: str) -> str:
+    from teach.sim.twin_take import run_twin_take
 
-    The twin recorder runs the real drivers against their twins (Xbus bytes on a pty,
-    CAN frames on the virtual bus) and the inertial estimate; it is expected as
-    ``teach.sim.twin_take.record_twin_take(folder, task, seed, noise) -> str``.
+    report = run_twin_take(folder, task, seed)
+    rates = ", ".join(
+        f"{name} {s.rate_hz:.1f} Hz ({s.dropped} lost)" for name, s in report.imu_stats.items()
+    )
+    return (
+        "drivers' twins (Xbus over a pty, CAN on the virtual bus, rendered camera frames): "
+        f"IMU mean error {report.imu_mean_error * 1000:.1f} mm; {rates}; "
+        f"{report.trigger_events} trigger changes from {report.can_frames} CAN frames; "
+        f"{report.detections} cube detections in {report.frames} frames"
+    )
+
+
+def recorder() -> Recorder:
+    """The drivers' twin-take recorder if it is installed, else the take simulator.
+
+    The twin recorder (:mod:`teach.sim.twin_take`) runs the real drivers against their
+    twins and the inertial estimate; the simulator fallback draws the sensor errors
+    directly (``--noise``), without the drivers.
     """
     try:
-        module = importlib.import_module("teach.sim.twin_take")
+        importlib.import_module("teach.sim.twin_take")
     except ImportError:
         return _simulator_recorder
-    found = getattr(module, "record_twin_take", None)
-    return found if callable(found) else _simulator_recorder
+    return _twin_recorder
 
 
 def _prepare_folder(folder: Path) -> None:
@@ -221,6 +238,13 @@ def run(args: argparse.Namespace) -> int:
     executed = replays["corrected"].executed
     path = rerun_log.write_take_recording(folder, executed=executed, spawn=args.spawn)
 
+    verdicts = {
+        name: "refused" if r.outcome.refused else ("success" if r.outcome.success else "failure")
+        for name, r in replays.items()
+    }
+    meta = json.loads((folder / TAKE_JSON).read_text())
+    meta.update(verdict=verdicts["corrected"], replays=verdicts)
+    (folder / TAKE_JSON).write_text(json.dumps(meta, indent=2))
     console.print(success_table(replays))
     console.print(f"take folder: {folder}")
     console.print(f"rerun recording: {path}  (open it with `teach view {folder}`)")

@@ -37,6 +37,7 @@ def test_the_demo_succeeds_and_writes_the_take_folder(demo_run: tuple[int, Path]
         assert (folder / name).is_file(), name
     meta = json.loads((folder / "take.json").read_text())
     assert meta["task"] == 3 and meta["seed"] == 0 and "pipeline" in meta["config"]
+    assert meta["verdict"] == "success"
 
 
 def test_the_recording_has_the_executed_robot_pose(demo_run: tuple[int, Path]) -> None:
