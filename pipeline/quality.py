@@ -11,10 +11,12 @@ Checks, each giving a reason:
 - **off target** — at a press or release the corrected tool is farther than
   ``event_tolerance`` (horizontally) from every cube the camera saw lying where and when
   that event could act on it, or no such cube exists (``review``).
-- **residual above the camera's error** — a pair's correction ``δ = O − G(H)`` differs
-  from what its neighbours in time predict for it (leave-one-out interpolation of their
-  ``δ``) by more than ``consistency_tolerance``: after removing the slowly varying IMU
-  error, two pairs can only disagree by the camera's error on each (``review``).
+- **residual above the camera's error** — within one move (a paired pick followed by a
+  paired place, seconds apart, so the IMU's heading error is the same at both ends) the
+  move's horizontal length by the IMU and by the camera differ by more than
+  ``consistency_tolerance``, or the cube placed is not the cube picked. A distance is
+  blind to heading and offset, so only the camera's error on each end is left
+  (``review``). Pairs far apart in time cannot be compared this way: the heading drifts.
 - **ambiguous assignment** — another cube the camera allows for the same event, of the
   same type and in time, lies within ``ambiguity_margin`` of the chosen one's distance
   from the predicted hand position (``review``).
@@ -27,12 +29,16 @@ or unpaired; ``review`` on any other reason; ``ok`` otherwise.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from pipeline.robust.local import offset_knots, offsets_at
+from pipeline.robust.hand_events import HandEvent, trigger_events
+from pipeline.robust.local import fit_local
+from pipeline.robust.model import HeadingOffset
+from pipeline.robust.pairing import kinds_match, time_gap
 from pipeline.robust.params import RobustParams
 from pipeline.robust.rest_tracking import ObjectEvent, track_rests
 from pipeline.types import Correction, FloatArray, ObjectObservations, TriggerSignal
@@ -48,8 +54,8 @@ class QualityParams:
     ----------
     event_tolerance : m. Half a cube side: a corrected event farther than this from the
         cube it acts on would put the pinch off the cube's centre by half its size.
-    consistency_tolerance : m. Twice the camera's largest error (2 × 18.8 mm): two correct
-        pairs' corrections differ by at most the error of each object POI.
+    consistency_tolerance : m. Twice the camera's largest error (2 × 18.8 mm): the IMU's
+        and the camera's length of one move differ by at most the error of each end.
     ambiguity_margin : m. One cube side: two candidate cubes whose distances from the
         predicted hand differ by less cannot be told apart by the IMU.
     max_rms_residual : m. Twice the IMU's largest mean error (61.8 mm): a heading +
@@ -76,7 +82,9 @@ class QualityParams:
             if not getattr(self, name) > 0:
                 raise ValueError(f"quality.{name} must be > 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.min_paired_share <= 1.0:
-            raise ValueError(f"quality.min_paired_share must be in [0, 1], got {self.min_paired_share!r}")
+            raise ValueError(
+                f"quality.min_paired_share must be in [0, 1], got {self.min_paired_share!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -87,7 +95,7 @@ class PairQuality:
     object_index: int
     t: float  # s, the pair's event time
     residual: float  # m, 3-D, after the global model
-    local_residual: float  # m, horizontal, against its neighbours' correction (nan if alone)
+    local_residual: float  # m, |IMU − camera| length of its move (nan: not in a paired move)
     ambiguous: bool
     confidence: float
 
@@ -160,14 +168,12 @@ class Quality:
 
 
 def _candidates(
-    t: float, kind: str | None, object_events: list[ObjectEvent], tolerance: float
+    event: HandEvent, object_events: list[ObjectEvent], tolerance: float
 ) -> list[ObjectEvent]:
-    out = []
-    for oe in object_events:
-        lo, hi = oe.window
-        if (kind is None or kind == oe.kind) and lo - tolerance <= t <= hi + tolerance:
-            out.append(oe)
-    return out
+    """Object events of the event's type that the camera allows at its time (robust rules)."""
+    return [
+        oe for oe in object_events if kinds_match(event, oe) and time_gap(event, oe) <= tolerance
+    ]
 
 
 def _position_at(correction: Correction, t: float) -> FloatArray:
@@ -213,24 +219,26 @@ def assess(
                 return float(inside[0])
         return 0.5 * (poi.s + poi.e)
 
-    # Events: the trigger's changes, or the paired hand POIs.
-    event_list: list[tuple[float, str | None]] = []
-    if trigger is not None:
-        change_t, pressed = trigger.changes()
-        for t, p in zip(change_t, pressed, strict=True):
-            if traj.t[0] <= t <= traj.t[-1]:
-                event_list.append((float(t), "pick" if bool(p) else "place"))
+    # Events: the trigger's changes (with the hand's still span around each), or the
+    # paired hand POIs.
+    event_list: list[HandEvent] = []
+    if trigger is not None and trigger.changes()[0].size:
+        event_list = [ev for ev in trigger_events(traj, trigger, rp) if ev.anchored]
     else:
         for pair in correction.pairs:
             kind = kinds[pair.object_index] if pair.object_index < len(kinds) else None
-            event_list.append((pair_time(pair.hand_index), kind))
+            poi = H[pair.hand_index]
+            event_list.append(HandEvent(poi, pair_time(pair.hand_index), kind, False))
     tol = qp.time_tolerance
     checks: list[EventCheck] = []
     bad_events = 0
-    for t, kind in event_list:
-        paired = any(H[p.hand_index].s - tol <= t <= H[p.hand_index].e + tol for p in correction.pairs)
+    for event in event_list:
+        t, kind = event.t, event.kind
+        paired = any(
+            H[p.hand_index].s - tol <= t <= H[p.hand_index].e + tol for p in correction.pairs
+        )
         here = _position_at(correction, t)
-        cands = _candidates(t, kind, tracking.events, tol)
+        cands = _candidates(event, tracking.events, tol)
         if cands:
             d = [float(np.linalg.norm(oe.poi.P[:2] - here[:2])) for oe in cands]
             k = int(np.argmin(d))
@@ -259,38 +267,73 @@ def assess(
             bad = True
         bad_events += bad
 
-    # Pairs: global residual, leave-one-out local residual, ambiguity, confidence.
+    # Pairs: global residual; move consistency; ambiguity; confidence.
     pair_t = [pair_time(p.hand_index) for p in correction.pairs]
+    order = sorted(range(len(correction.pairs)), key=lambda k: pair_t[k])
     O_pairs = np.array([correction.object_pois[p.object_index].P for p in correction.pairs])
     H_pairs = np.array([H[p.hand_index].P for p in correction.pairs])
     O_pairs, H_pairs = O_pairs.reshape(-1, 3), H_pairs.reshape(-1, 3)
     moved = correction.transform.apply(H_pairs) if H_pairs.size else H_pairs
-    deltas = O_pairs - moved
-    residuals = np.linalg.norm(deltas, axis=1)
+    residuals = np.linalg.norm(O_pairs - moved, axis=1)
     rms = float(np.sqrt(np.mean(residuals**2))) if residuals.size else float("nan")
-    pair_checks: list[PairQuality] = []
-    for k, pair in enumerate(correction.pairs):
-        others = [j for j in range(len(correction.pairs)) if j != k]
-        if others:
-            knot_t, knot_d = offset_knots(
-                [(pair_t[j], pair_t[j]) for j in others], [deltas[j] for j in others]
+    pair_kind = [
+        kinds[p.object_index] if p.object_index < len(kinds) else None for p in correction.pairs
+    ]
+    # A move is a paired pick followed in time by a paired place.
+    local = np.full(len(correction.pairs), np.nan)
+    for a, b in itertools.pairwise(order):
+        if pair_kind[a] != "pick" or pair_kind[b] != "place":
+            continue
+        picked = correction.object_pois[correction.pairs[a].object_index].object_id
+        placed = correction.object_pois[correction.pairs[b].object_index].object_id
+        imu_length = float(np.linalg.norm((H_pairs[b] - H_pairs[a])[:2]))
+        camera_length = float(np.linalg.norm((O_pairs[b] - O_pairs[a])[:2]))
+        disagreement = abs(imu_length - camera_length)
+        local[a] = local[b] = disagreement
+        if picked != placed:
+            reasons.append(
+                f"residual above the camera's error: the move at t={pair_t[a]:.2f}–"
+                f"{pair_t[b]:.2f} s picks cube {picked} but places cube {placed}"
             )
-            predicted_delta = offsets_at(np.array([pair_t[k]]), knot_t, knot_d)[0]
-            local = float(np.linalg.norm((deltas[k] - predicted_delta)[:2]))
+            flags.add("residual above the camera's error")
+        elif disagreement > qp.consistency_tolerance:
+            reasons.append(
+                f"residual above the camera's error: the move of cube {picked} at "
+                f"t={pair_t[a]:.2f}–{pair_t[b]:.2f} s is {imu_length * 1000:.0f} mm long by the "
+                f"IMU but {camera_length * 1000:.0f} mm by the camera"
+            )
+            flags.add("residual above the camera's error")
+    pair_checks: list[PairQuality] = []
+    fallback = HeadingOffset(correction.transform.heading, correction.transform.T)
+    pair_spans = [(H[p.hand_index].s, H[p.hand_index].e) for p in correction.pairs]
+    for k, pair in enumerate(correction.pairs):
+        # Where the other pairs' local model puts this hand POI (leave-one-out).
+        others = [j for j in range(len(correction.pairs)) if j != k]
+        if len(others) >= 2:
+            local_model = fit_local(
+                H_pairs[others],
+                O_pairs[others],
+                np.array([pair_t[j] for j in others]),
+                [pair_spans[j] for j in others],
+                neighbours=rp.local_pairs,
+                scale=rp.kernel_width,
+                fallback=fallback,
+            )
+            predicted = local_model.transform(H_pairs[k : k + 1], np.array([pair_t[k]]))[0]
         else:
-            predicted_delta = np.zeros(3)
-            local = float("nan")
-        predicted = moved[k] + predicted_delta
-        kind = kinds[pair.object_index] if pair.object_index < len(kinds) else None
+            predicted = moved[k]
+        event = HandEvent(H[pair.hand_index], pair_t[k], pair_kind[k], trigger is not None)
         spots: list[FloatArray] = []
-        for oe in _candidates(pair_t[k], kind, tracking.events, tol):
+        for oe in _candidates(event, tracking.events, tol):
             if all(np.linalg.norm(oe.poi.P[:2] - q[:2]) >= rp.rest_radius for q in spots):
                 spots.append(oe.poi.P)
         dist = sorted(float(np.linalg.norm(q[:2] - predicted[:2])) for q in spots)
         margin = dist[1] - dist[0] if len(dist) > 1 else float("inf")
         ambiguous = margin < qp.ambiguity_margin
-        consistency = 1.0 if np.isnan(local) else float(
-            np.exp(-0.5 * (local / qp.consistency_tolerance) ** 2)
+        consistency = (
+            1.0
+            if np.isnan(local[k])
+            else float(np.exp(-0.5 * (local[k] / qp.consistency_tolerance) ** 2))
         )
         confidence = consistency * min(1.0, margin / qp.ambiguity_margin)
         pair_checks.append(
@@ -299,22 +342,16 @@ def assess(
                 object_index=pair.object_index,
                 t=pair_t[k],
                 residual=float(residuals[k]),
-                local_residual=local,
+                local_residual=float(local[k]),
                 ambiguous=ambiguous,
                 confidence=float(confidence),
             )
         )
-        who = f"cube {correction.object_pois[pair.object_index].object_id} at t={pair_t[k]:.2f} s"
-        if not np.isnan(local) and local > qp.consistency_tolerance:
-            reasons.append(
-                f"residual above the camera's error: {who} disagrees with its neighbours' "
-                f"correction by {local * 1000:.0f} mm"
-            )
-            flags.add("residual above the camera's error")
         if ambiguous:
+            who = f"cube {correction.object_pois[pair.object_index].object_id}"
             reasons.append(
-                f"ambiguous assignment: {who} — another cube is within "
-                f"{margin * 1000:.0f} mm of the same distance"
+                f"ambiguous assignment: {who} at t={pair_t[k]:.2f} s — another cube the "
+                f"camera allows is within {margin * 1000:.0f} mm of the same distance"
             )
             flags.add("ambiguous assignment")
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from pipeline.errors import PipelineInputError
 from pipeline.robust.hand_events import HandEvent, position_only_events, trigger_events
-from pipeline.robust.local import correct_locally, offset_knots, offsets_at
+from pipeline.robust.local import LocalModel, fit_local
 from pipeline.robust.model import HeadingOffset, robust_fit
 from pipeline.robust.pairing import assign, compatibility, cost_matrix, global_search
 from pipeline.robust.params import RobustParams
@@ -60,6 +60,29 @@ def _hand_events(
     return position_only_events(hand, rp), False
 
 
+def _local_model(
+    events: list[HandEvent],
+    eligible: list[int],
+    pairs: list[tuple[int, int]],
+    model: HeadingOffset,
+    H: FloatArray,
+    Ob: FloatArray,
+    rp: RobustParams,
+) -> LocalModel:
+    """The local model (:mod:`pipeline.robust.local`) of a set of pairs."""
+    a_idx = [a for a, _ in pairs]
+    b_idx = [b for _, b in pairs]
+    return fit_local(
+        H[a_idx].reshape(-1, 3),
+        Ob[b_idx].reshape(-1, 3),
+        np.array([events[eligible[a]].t for a in a_idx]),
+        [(events[eligible[a]].poi.s, events[eligible[a]].poi.e) for a in a_idx],
+        neighbours=rp.local_pairs,
+        scale=rp.kernel_width,
+        fallback=model,
+    )
+
+
 def _leave_one_out(
     events: list[HandEvent],
     eligible: list[int],
@@ -67,20 +90,25 @@ def _leave_one_out(
     model: HeadingOffset,
     H: FloatArray,
     Ob: FloatArray,
+    rp: RobustParams,
 ) -> FloatArray:
-    """Where each eligible event's hand POI goes under ``G`` plus its neighbours' ``δ``.
+    """Where each eligible event's hand POI goes under the local model of the other pairs.
 
     For a paired event its own pair is left out, so a wrong pair cannot vouch for itself.
     """
+    times = np.array([events[i].t for i in eligible])
     predicted = model.apply(H)
-    spans = [(events[eligible[a]].poi.s, events[eligible[a]].poi.e) for a, _ in pairs]
-    deltas = [Ob[b] - model.apply(H[a]) for a, b in pairs]
+    if len(pairs) < 2:
+        return predicted
+    full = _local_model(events, eligible, pairs, model, H, Ob, rp)
+    paired = {a for a, _ in pairs}
     for a in range(H.shape[0]):
-        keep = [k for k, (pa, _) in enumerate(pairs) if pa != a]
-        if not keep:
-            continue
-        knot_t, knot_d = offset_knots([spans[k] for k in keep], [deltas[k] for k in keep])
-        predicted[a] += offsets_at(np.array([events[eligible[a]].t]), knot_t, knot_d)[0]
+        if a in paired:
+            others = [pair for pair in pairs if pair[0] != a]
+            local = _local_model(events, eligible, others, model, H, Ob, rp)
+        else:
+            local = full
+        predicted[a] = local.apply(H[a : a + 1], times[a : a + 1])[0]
     return predicted
 
 
@@ -113,7 +141,9 @@ def pair_events(
     for local in (False, True):
         for _ in range(rp.max_iterations):
             predicted = (
-                _leave_one_out(events, eligible, pairs, model, H, Ob) if local else (model.apply(H))
+                _leave_one_out(events, eligible, pairs, model, H, Ob, rp)
+                if local
+                else model.apply(H)
             )
             new_pairs = sorted(
                 assign(cost_matrix(predicted, Ob, kinds_ok, gaps, rp), rp.assignment_gate)
@@ -173,9 +203,10 @@ def correct_robust(
 
     H = np.array([events[i].poi.P for i in eligible]).reshape(-1, 3)
     Ob = np.array([oe.poi.P for oe in object_events]).reshape(-1, 3)
-    spans = [(events[eligible[a]].poi.s, events[eligible[a]].poi.e) for a, _ in pairs]
-    deltas = [Ob[b] - model.apply(H[a]) for a, b in pairs]
-    corrected = correct_locally(hand, model, spans, deltas)
+    if pairs:
+        corrected = _local_model(events, eligible, pairs, model, H, Ob, rp).correct(hand)
+    else:
+        corrected = HandTrajectory(t=hand.t.copy(), p=hand.p.copy())
 
     paired_hand = {a for a, _ in pairs}
     for a, index in enumerate(eligible):

@@ -37,16 +37,27 @@ INFEASIBLE = 1e12  # cost of a pair of incompatible types
 
 
 def time_gap(hand: HandEvent, obj: ObjectEvent) -> float:
-    """How far, s, the hand event lies outside the object event's window (0 inside).
+    """How far, s, the hand event is from being possible for the object event (0: possible).
 
-    An anchored event is an instant; a position-only POI is its span ``[s, e]``.
+    Two conditions, each violated by some seconds:
+
+    - the trigger change (for a position-only POI, some instant of its span) lies in the
+      camera's window for the event;
+    - the cube is not seen lying at the spot while the hand is elsewhere: a picked cube is
+      not seen at its old spot after the hand's still span ends, a placed cube not at its
+      new spot before the span starts. (The hand's still span is its dwell at the cube.)
     """
     lo, hi = obj.window
     if hand.anchored:
         start = end = hand.t
     else:
         start, end = hand.poi.s, hand.poi.e
-    return float(max(0.0, lo - end, start - hi))
+    gap = max(0.0, lo - end, start - hi)
+    if obj.kind == "pick":
+        gap = max(gap, obj.poi.e - hand.poi.e)
+    else:
+        gap = max(gap, hand.poi.s - obj.poi.s)
+    return float(gap)
 
 
 def kinds_match(hand: HandEvent, obj: ObjectEvent) -> bool:

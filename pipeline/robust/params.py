@@ -54,8 +54,13 @@ class RobustParams:
     heading_step : rad. Grid step of the global heading search: at a 0.75 m reach it
         sweeps 15 mm, half a cube side, so the grid cannot step over the right heading.
     max_residual : m. A pair whose spatial residual after the heading + offset model
-        exceeds twice the IMU's largest mean error is not a pair.
+        exceeds three times the IMU's largest mean error (61.8 mm) is not a pair: the
+        instantaneous error may reach twice the mean, and the model removes only the
+        mean, so a drifting heading can leave the mean plus twice the mean.
     max_iterations : 1. Assignment / model refits before giving up on convergence.
+    local_pairs : 1. Pairs, nearest in time, each local heading + offset is fitted to:
+        four, the two ends of a move and of the next one — two determine a heading and an
+        offset, the other two keep one bad pair from deciding it.
     """
 
     frame_period: float = 0.1  # s, CAMERA_FRAME_PERIOD
@@ -67,8 +72,9 @@ class RobustParams:
     event_window: float = 0.2  # s, 2 frame periods
     kernel_width: float = 0.030  # m, CUBE_SIDE
     heading_step: float = 0.02  # rad, (CUBE_SIDE / 2) / 0.75 m
-    max_residual: float = 0.124  # m, 2 * IMU_ERROR_MAX
+    max_residual: float = 0.185  # m, 3 * IMU_ERROR_MAX
     max_iterations: int = 8
+    local_pairs: int = 4
 
     def __post_init__(self) -> None:
         for name in (
@@ -87,6 +93,8 @@ class RobustParams:
             raise ValueError(
                 f"robust.rest_min_detections must be >= 1, got {self.rest_min_detections!r}"
             )
+        if self.local_pairs < 2:
+            raise ValueError(f"robust.local_pairs must be >= 2, got {self.local_pairs!r}")
         if self.max_iterations < 1:
             raise ValueError(f"robust.max_iterations must be >= 1, got {self.max_iterations!r}")
         if self.heading_step > math.pi / 4:

@@ -133,7 +133,7 @@ def track_rests(objects: ObjectObservations, params: RobustParams, t_end: float)
     t_end : s, end of the take (a pick of a cube never seen again may happen until then).
     """
     spots: dict[int, list[Spot]] = {}
-    events: list[ObjectEvent] = []
+    keyed: list[tuple[float, int, ObjectEvent]] = []
     static: list[int] = []
     for object_id in objects.object_ids():
         t, p = objects.track(object_id)
@@ -145,19 +145,29 @@ def track_rests(objects: ObjectObservations, params: RobustParams, t_end: float)
         for before, after in itertools.pairwise(found):
             t_away = float(t[before.last + 1]) if before.last + 1 < t.shape[0] else t_end
             t_before = float(t[after.first - 1]) if after.first > 0 else before.e
-            events.append(
-                ObjectEvent(
-                    poi=Poi(s=before.s, P=before.P, e=before.e, object_id=object_id),
-                    kind="pick",
-                    window=(before.s, t_away),
+            move_t = 0.5 * (before.e + after.s)
+            keyed.append(
+                (
+                    move_t,
+                    0,
+                    ObjectEvent(
+                        poi=Poi(s=before.s, P=before.P, e=before.e, object_id=object_id),
+                        kind="pick",
+                        window=(before.s, t_away),
+                    ),
                 )
             )
-            events.append(
-                ObjectEvent(
-                    poi=Poi(s=after.s, P=after.P, e=after.e, object_id=object_id),
-                    kind="place",
-                    window=(t_before, after.e),
+            keyed.append(
+                (
+                    move_t,
+                    1,
+                    ObjectEvent(
+                        poi=Poi(s=after.s, P=after.P, e=after.e, object_id=object_id),
+                        kind="place",
+                        window=(t_before, after.e),
+                    ),
                 )
             )
-    events.sort(key=lambda ev: (ev.window[0] if ev.kind == "place" else ev.window[1], ev.kind))
+    # In time order of the moves (a move's pick before its place).
+    events = [ev for _, _, ev in sorted(keyed, key=lambda item: (item[0], item[1]))]
     return RestTracking(spots=spots, events=events, static_objects=static)
