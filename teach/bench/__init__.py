@@ -10,4 +10,5 @@ from __future__ import annotations
 SECTIONS: dict[str, str] = {
     "pipeline": "teach.bench.pipeline",
     "robot": "teach.bench.robot",
+    "session": "teach.bench.session",
 }
