@@ -223,6 +223,23 @@ def _replay_command(master: Master, take: PlannedTake, *extra: str) -> subproces
     )
 
 
+def _cli_plan(take: PlannedTake) -> np.ndarray:
+    """``teach plan`` in a child process, as ``teach replay`` plans: joints (N, 7), rad.
+
+    A child process, like the replay, so that both run the same code and configuration.
+    """
+    settings = [arg for value in OVERRIDES for arg in ("--set", value)]
+    subprocess.run(
+        [sys.executable, "-m", "teach.cli", "plan", str(take.folder), "--speed", str(SPEED)]
+        + settings,
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+    )
+    table = np.loadtxt(take.folder / "trajectory.csv", delimiter=",", skiprows=1)
+    return np.asarray(table[:, 1:8])
+
+
 def _wait_for_line(proc: subprocess.Popen[str], prefix: str) -> None:
     """Read the child's stdout until a line starts with ``prefix``."""
     assert proc.stdout is not None
@@ -265,29 +282,29 @@ def _joint_state(timeout: float = 2.0) -> np.ndarray:
 def test_planned_take_replays_through_the_driver(
     ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
-    traj = planned_take.trajectory
+    q = _cli_plan(planned_take)  # what the replay plans, at 1e-7 rad (trajectory.csv)
     em = emulator("--world", str(planned_take.world))
     replay = _replay_command(ros_master, planned_take)
     out, err = replay.communicate(timeout=120)
     report = em.stop()
     assert replay.returncode == 0, err
-    assert f"sawyer: streaming {len(traj)} commands (0 approach) at 100 Hz" in out
-    assert f"executed {len(traj)} samples" in out
+    assert f"sawyer: streaming {len(q)} commands (0 approach) at 100 Hz" in out
+    assert f"executed {len(q)} samples" in out
 
     commands = _accepted(report)
     received = np.array([c["position"] for c in commands])
     # The full stream arrived, in order: every trajectory sample, then the settle holds.
-    assert len(commands) >= len(traj)
-    np.testing.assert_allclose(received[: len(traj)], traj.q, atol=1e-12)
-    settle = received[len(traj) :]
-    np.testing.assert_allclose(settle, np.tile(traj.q[-1], (len(settle), 1)), atol=1e-12)
+    assert len(commands) >= len(q)
+    np.testing.assert_allclose(received[: len(q)], q, atol=1e-6)
+    settle = received[len(q) :]
+    np.testing.assert_allclose(settle, np.tile(received[len(q) - 1], (len(settle), 1)))
     # Rate from the header stamps the node received.
     stamps = np.array([c["stamp"] for c in commands])
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     assert 95.0 <= rate <= 105.0, f"command rate {rate:.2f} Hz"
     assert all(c["mode"] == 1 for c in commands)  # POSITION_MODE
     # The arm ended where the trajectory ends; the pinch acted twice; the cube is on target.
-    np.testing.assert_allclose(report["final_q"], traj.q[-1], atol=1e-3)
+    np.testing.assert_allclose(report["final_q"], q[-1], atol=1e-3)
     cube = report["world"]["cubes"][0]["id"]
     actions = [a.split(": ", 1)[1] for a in report["world"]["actions"]]
     assert actions == [f"grasped cube {cube}", f"released cube {cube}"]
@@ -411,6 +428,7 @@ def test_ctrl_c_holds_and_disables(
 def test_dry_run_publishes_nothing(
     ros_master: Master, emulator: Callable[..., Emulator], planned_take: PlannedTake
 ) -> None:
+    q = _cli_plan(planned_take)
     em = emulator()
     replay = _replay_command(ros_master, planned_take, "--dry-run")
     out, err = replay.communicate(timeout=60)
@@ -419,7 +437,7 @@ def test_dry_run_publishes_nothing(
     assert replay.returncode == 0, err
     assert report["commands"] == [] and report["events"] == []
     assert "dry run: nothing is sent to the robot" in out
-    assert f"replay: {len(planned_take.trajectory)} JointCommand" in out
+    assert f"replay: {len(q)} JointCommand" in out
     assert "approach: none (the robot is at the first sample)" in out
     assert out.count("gripper: t=") == 3  # initial open, close at the pick, open at the place
     assert f"ROS_MASTER_URI={ros_master.uri}" in out
