@@ -173,7 +173,7 @@ class SawyerKinematics:
         self._chain_r = [tuple(tuple(row) for row in o[:3, :3].tolist()) for o in self._origins]
         self._chain_t = [tuple(o[:3, 3].tolist()) for o in self._origins]
         self._hand_t = tuple(self._hand_tool[:3, 3].tolist())
-        self._hand_r = self._hand_tool[:3, :3].copy()
+        self._hand_r_rows = tuple(tuple(row) for row in self._hand_tool[:3, :3].tolist())
 
     # ----------------------------------------------------------------------------- FK
     def forward(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -249,23 +249,28 @@ class SawyerKinematics:
             a10, a11, a12 = b10 * c + b11 * s, b11 * c - b10 * s, b12
             a20, a21, a22 = b20 * c + b21 * s, b21 * c - b20 * s, b22
         hx, hy, hz = self._hand_t
-        tip = np.array(
-            [
-                px + a00 * hx + a01 * hy + a02 * hz,
-                py + a10 * hx + a11 * hy + a12 * hz,
-                pz + a20 * hx + a21 * hy + a22 * hz,
-            ]
-        )
-        rotation = np.array([[a00, a01, a02], [a10, a11, a12], [a20, a21, a22]]) @ self._hand_r
-        axis = np.array(axes)
-        lever = tip - np.array(points)
-        jac = np.empty((6, N_JOINTS))
-        # z × r per joint, written out (np.cross is slow for small arrays).
-        jac[0] = axis[:, 1] * lever[:, 2] - axis[:, 2] * lever[:, 1]
-        jac[1] = axis[:, 2] * lever[:, 0] - axis[:, 0] * lever[:, 2]
-        jac[2] = axis[:, 0] * lever[:, 1] - axis[:, 1] * lever[:, 0]
-        jac[3:] = axis.T
-        return tip, rotation, jac
+        tx = px + a00 * hx + a01 * hy + a02 * hz
+        ty = py + a10 * hx + a11 * hy + a12 * hz
+        tz = pz + a20 * hx + a21 * hy + a22 * hz
+        (h00, h01, h02), (h10, h11, h12), (h20, h21, h22) = self._hand_r_rows
+        rows: list[list[float]] = [[], [], [], [], [], []]
+        for (zx, zy, zz), (ox, oy, oz) in zip(axes, points):
+            rx, ry, rz = tx - ox, ty - oy, tz - oz  # z × r: the joint's linear velocity
+            rows[0].append(zy * rz - zz * ry)
+            rows[1].append(zz * rx - zx * rz)
+            rows[2].append(zx * ry - zy * rx)
+            rows[3].append(zx)
+            rows[4].append(zy)
+            rows[5].append(zz)
+        rotation = [
+            [a00 * h00 + a01 * h10 + a02 * h20, a00 * h01 + a01 * h11 + a02 * h21,
+             a00 * h02 + a01 * h12 + a02 * h22],
+            [a10 * h00 + a11 * h10 + a12 * h20, a10 * h01 + a11 * h11 + a12 * h21,
+             a10 * h02 + a11 * h12 + a12 * h22],
+            [a20 * h00 + a21 * h10 + a22 * h20, a20 * h01 + a21 * h11 + a22 * h21,
+             a20 * h02 + a21 * h12 + a22 * h22],
+        ]  # fmt: skip
+        return np.array([tx, ty, tz]), np.array(rotation), np.array(rows)
 
     # ----------------------------------------------------------------------------- IK
     def within_limits(self, q: ArrayLike, margin: float = 0.0) -> bool:
@@ -280,12 +285,15 @@ class SawyerKinematics:
         seed: ArrayLike,
         *,
         label: str = "pose",
+        preferred: ArrayLike | None = None,
     ) -> IkSolution:
         """Joint angles that put the tool tip at ``position`` with ``rotation``.
 
         Damped least squares ``Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e`` on the 6-D error (position,
         weighted rotation vector), with joints at a limit that push outwards frozen, a
-        null-space pull towards ``seed``, and a step limit. Starts at ``seed``; if that
+        null-space pull towards ``preferred`` (default ``seed``), and a step limit. A
+        fixed ``preferred`` posture keeps the redundant elbow from drifting over hundreds
+        of successive waypoints. Starts at ``seed``; if that
         fails, at the neutral pose, then at a deterministic spread of configurations.
 
         Parameters
@@ -312,6 +320,7 @@ class SawyerKinematics:
         cfg = self.ik_config
         lo = self.lower + cfg.joint_margin
         hi = self.upper - cfg.joint_margin
+        q_pref = q_seed if preferred is None else _check_q(preferred).astype(np.float64)
 
         def starts() -> Iterator[FloatArray]:
             yield np.clip(q_seed, lo, hi)
@@ -323,7 +332,7 @@ class SawyerKinematics:
         best: tuple[float, float] = (math.inf, math.inf)
         total = 0
         for k, start in enumerate(starts()):
-            q, err_p, err_o, iterations = self._solve(p_target, r_target, start, q_seed, lo, hi)
+            q, err_p, err_o, iterations = self._solve(p_target, r_target, start, q_pref, lo, hi)
             total += iterations
             if err_p <= cfg.position_tolerance and err_o <= cfg.orientation_tolerance:
                 return IkSolution(q, err_p, err_o, total, k + 1)
@@ -351,17 +360,20 @@ class SawyerKinematics:
         w = cfg.orientation_weight
         q = start.copy()
         err_p = err_o = math.inf
+        error = np.empty(6)
         for iteration in range(1, cfg.max_iterations + 1):
             tip, rot, jac = self.forward_with_jacobian(q)
             e_p = p_target - tip
             e_o = rotation_error(r_target, rot)
-            err_p = float(np.linalg.norm(e_p))
-            err_o = float(np.linalg.norm(e_o))
+            err_p = math.sqrt(float(e_p @ e_p))
+            err_o = math.sqrt(float(e_o @ e_o))
             if err_p <= cfg.position_tolerance and err_o <= 1e-6:
                 return q, err_p, err_o, iteration
-            error = np.concatenate([e_p, w * e_o])
+            error[:3] = e_p
+            error[3:] = w * e_o
             # Damping fades near the solution (Gauss–Newton convergence), full when far.
-            damping2 = (cfg.damping * min(1.0, float(np.linalg.norm(error)) / 0.05)) ** 2
+            size = math.sqrt(err_p * err_p + (w * err_o) ** 2)
+            damping2 = (cfg.damping * min(1.0, size / 0.05)) ** 2
             jw = jac.copy()
             jw[3:] *= w
             free = np.ones(N_JOINTS, dtype=bool)

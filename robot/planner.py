@@ -157,27 +157,44 @@ def _solve_transfer(
     kinematics: SawyerKinematics,
     seed: FloatArray,
     name: str,
+    preferred: FloatArray,
 ) -> list[FloatArray]:
     out: list[FloatArray] = []
     q = seed
     for k, point in enumerate(points):
         share = (k + 1) / (len(points) + 1)
         yaw = yaws[0] + share * (yaws[1] - yaws[0])
-        solution = kinematics.inverse(point, tool_down(yaw), q, label=f"{name}: via {k + 1}")
+        solution = kinematics.inverse(
+            point, tool_down(yaw), q, label=f"{name}: via {k + 1}", preferred=preferred
+        )
         q = solution.q
         out.append(q)
     return out
 
 
 def solve_waypoints(
-    program: Program, kinematics: SawyerKinematics, seed: FloatArray
+    program: Program,
+    kinematics: SawyerKinematics,
+    seed: FloatArray,
+    preferred: FloatArray | None = None,
 ) -> tuple[Reach, ...]:
-    """IK of every waypoint in order, each seeded by the previous solution."""
+    """IK of every waypoint in order, each seeded by the previous solution.
+
+    ``preferred`` (the rest pose) is the posture the redundancy is pulled towards.
+    """
     out: list[Reach] = []
     q = np.asarray(seed, dtype=np.float64)
-    for wp in program.waypoints:
+    for i, wp in enumerate(program.waypoints):
+        if wp.kind == "retreat" and i >= 2 and program.waypoints[i - 2].kind == "approach":
+            # The retreat is the approach pose again: the same joints, straight back up.
+            approach = program.waypoints[i - 2]
+            if np.array_equal(approach.position, wp.position) and approach.yaw == wp.yaw:
+                before = out[i - 2]
+                q = before.q
+                out.append(Reach(wp.label, q, before.position_error, before.orientation_error))
+                continue
         rotation = tool_down(wp.yaw)
-        solution = kinematics.inverse(wp.position, rotation, q, label=wp.label)
+        solution = kinematics.inverse(wp.position, rotation, q, label=wp.label, preferred=preferred)
         q = solution.q
         out.append(Reach(wp.label, q, solution.position_error, solution.orientation_error))
     return tuple(out)
@@ -212,19 +229,19 @@ def plan_program(
         raise ValueError(f"speed must be in (0, 1], got {factor}")
     current = np.asarray(current_q, dtype=np.float64)
     check_waypoints(program, config)
-    reach = solve_waypoints(program, kinematics, current)
-    pc = config.program
     rest = np.asarray(config.rest_pose, dtype=np.float64)
+    reach = solve_waypoints(program, kinematics, current, rest)
+    pc = config.program
     first, last = program.waypoints[0], program.waypoints[-1]
     start_tip, start_rot = kinematics.forward(current)
     rest_tip, rest_rot = kinematics.forward(rest)
     to_start = _solve_transfer(
         transfer_points(start_tip, first.position, pc.transfer_height, pc.max_via_spacing),
-        (tool_yaw(start_rot), first.yaw), kinematics, current, "move to start",
+        (tool_yaw(start_rot), first.yaw), kinematics, current, "move to start", rest,
     )  # fmt: skip
     to_rest = _solve_transfer(
         transfer_points(last.position, rest_tip, pc.transfer_height, pc.max_via_spacing),
-        (last.yaw, tool_yaw(rest_rot)), kinematics, reach[-1].q, "retreat to rest",
+        (last.yaw, tool_yaw(rest_rot)), kinematics, reach[-1].q, "retreat to rest", rest,
     )  # fmt: skip
     slow = tc.start_speed
     joint_wps: list[JointWaypoint] = [

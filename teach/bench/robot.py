@@ -5,9 +5,10 @@
   when it ends within 30 mm horizontally of where the demonstration left it (the paper's
   last two columns). "IMU only" fails either because a cube misses its target or because
   the safety check refuses the raw trajectory (e.g. a grasp point below the table).
-- Planning time: program + IK + ruckig + safety check on corrected takes of 60 s and
-  1200 s (continuous work, one move every ~8.5 s, as the pipeline benchmark's long takes),
-  file reading excluded. Targets: < 0.2 s and < 4 s.
+- Planning time: program + IK + ruckig + safety check on takes of 60 s and 1200 s
+  (continuous work, one move every ~8.5 s, as the pipeline benchmark's long takes), file
+  reading excluded; on the corrected take, or on the simulator's truth when the
+  correction did not find every event (the row says which). Targets: < 0.2 s and < 4 s.
 - Executed duration: from the first grasp to the last release, robot vs demonstration,
   at several speed factors.
 """
@@ -24,20 +25,22 @@ from pathlib import Path
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
+from pipeline.types import HandTrajectory
 from robot.config_robot import RobotConfig
-from robot.errors import RobotError
+from robot.errors import ProgramError, RobotError
 from robot.kinematics import SawyerKinematics
 from robot.planner import plan_program
-from robot.program import build_program, events_from_correction
+from robot.program import TaskEvent, build_program, check_events, events_from_correction
 from teach import take as take_io
 from teach.bench.pipeline import long_take
 from teach.cli import main
 from teach.commands.plan import make_plan
 from teach.commands.replay import replay_on_mock
 from teach.sim.scene import TABLE_I
-from teach.sim.takes import simulate_table_task, write_take
+from teach.sim.takes import read_truth, simulate_table_task, write_take
 
 TITLE = "Robot: Table I replayed on the mock Sawyer, planning time, executed duration"
 
@@ -74,7 +77,7 @@ def table_i(console: Console, root: Path, seeds: range, config: RobotConfig) -> 
                 ratio_text = f"×{ratio:.2f}"
                 worst = f"{corrected.worst * 1000:.1f}"
             else:
-                ratio_text, worst = "—", f"refused: {corrected.refused[:40]}"
+                ratio_text, worst = "—", escape(f"refused: {corrected.refused[:60]}")
             if raw.refused is not None:
                 refused += 1
                 why = "refused: " + raw.refused.split("[")[1].split("]")[0]
@@ -101,38 +104,69 @@ def table_i(console: Console, root: Path, seeds: range, config: RobotConfig) -> 
     return folders
 
 
+def _planning_input(folder: Path) -> tuple[HandTrajectory, list[TaskEvent], str]:
+    """The corrected take's trajectory and events, or the truth if the correction fell short.
+
+    Planning time is only meaningful on the whole task: when ``teach correct`` does not
+    find every event (or they do not alternate), the simulator's true tip path and
+    events stand in, and the row says so.
+    """
+    truth = read_truth(folder)
+    trajectory = take_io.read_hand_file(folder / take_io.CORRECTED_FILE)
+    payload = json.loads((folder / take_io.CORRECTION_FILE).read_text())
+    found = len(payload.get("events", []))
+    try:
+        events = events_from_correction(payload)
+        check_events(events)
+        if found == len(truth["events"]):
+            return trajectory, events, "corrected"
+    except ProgramError:
+        pass
+    true_path = take_io.read_hand_file(folder / "true_hand.csv")
+    events = [
+        TaskEvent(e["t"], e["kind"], np.asarray(e["position"]), int(e["cube_id"]))
+        for e in truth["events"]
+    ]
+    return true_path, events, f"truth (correction found {found}/{len(truth['events'])} events)"
+
+
 def planning_time(console: Console, lengths: tuple[float, ...], config: RobotConfig) -> None:
     kinematics = SawyerKinematics(config.tool_offset, config.ik)
     targets = {60.0: 0.2, 1200.0: 4.0}
-    table = Table(title="planning time on corrected takes (program + IK + ruckig + safety)")
-    for column in ("take s", "events", "waypoints", "samples", "trajectory s", "planning s",
-                   "target s"):  # fmt: skip
+    table = Table(title="planning time (program + IK + ruckig + safety; file reading excluded)")
+    for column in ("take s", "planned from", "events", "waypoints", "samples", "trajectory s",
+                   "planning s (wall)", "cpu s", "target s"):  # fmt: skip
         table.add_column(column, justify="right")
     for seconds in lengths:
         folder = long_take(seconds, seed=int(seconds))
         _correct(folder)
-        trajectory = take_io.read_hand_file(folder / take_io.CORRECTED_FILE)
-        payload = json.loads((folder / take_io.CORRECTION_FILE).read_text())
-        events = events_from_correction(payload)
-        demo_s = float(trajectory.t[-1])
+        trajectory, events, source = _planning_input(folder)
         runs = 3 if seconds <= 300 else 1
         times: list[float] = []
+        cpu: list[float] = []
         try:
             for _ in range(runs):
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 program = build_program(trajectory, events, config)
                 plan = plan_program(program, config, kinematics, np.asarray(config.rest_pose))
                 times.append(time.perf_counter() - start)
+                cpu.append(time.process_time() - start_cpu)
         except RobotError as err:
-            table.add_row(f"{demo_s:.0f}", str(len(events)), "—", "—", "—", f"refused: {err}", "")
+            table.add_row(f"{trajectory.t[-1]:.0f}", source, str(len(events)), "", "", "",
+                          escape(f"refused: {err}"), "", "")  # fmt: skip
             continue
         target = targets.get(seconds)
         table.add_row(
-            f"{demo_s:.0f}", str(len(events)), str(len(program.waypoints)),
+            f"{trajectory.t[-1]:.0f}", source, str(len(events)), str(len(program.waypoints)),
             str(len(plan.trajectory)), f"{plan.trajectory.duration:.0f}",
-            f"{statistics.median(times):.3f}", "" if target is None else f"< {target:g}",
+            f"{statistics.median(times):.3f}", f"{statistics.median(cpu):.3f}",
+            "" if target is None else f"< {target:g}",
         )  # fmt: skip
     console.print(table)
+    console.print(
+        "[dim]wall time depends on the machine's load (2 cores); cpu s is this process's "
+        "own time[/dim]"
+    )
 
 
 def speed_factors(console: Console, folder: Path, config: RobotConfig) -> None:

@@ -17,6 +17,7 @@ from typing import IO, Any
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from scipy.spatial.transform import Rotation
 
 from pipeline.types import HandTrajectory
@@ -183,7 +184,7 @@ def print_summary(console: Console, plan: Plan, kinematics: SawyerKinematics) ->
         f"{s['worst_orientation_error_deg']:.4f}°; safety check passed"
     )
     for warning in plan.program.warnings:
-        console.print(f"  [yellow]warning:[/yellow] {warning}")
+        console.print(f"  [yellow]warning:[/yellow] {escape(warning)}")
     return s
 
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from pipeline.types import FloatArray, ObjectObservations
@@ -192,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
         refusal_is_outcome=args.uncorrected,
     )
     if outcome.refused is not None:
-        console.print(f"  [red]the robot refuses this trajectory[/red]: {outcome.refused}")
+        console.print(f"  [red]the robot refuses this trajectory[/red]: {escape(outcome.refused)}")
         console.print("task: [red]failure[/red] (nothing was executed)")
         return 1
     layout_source = cube_layout(folder).source
