@@ -13,8 +13,10 @@ from robot.base import ExecutionReport
 from robot.config_robot import MockConfig, RobotConfig
 from robot.kinematics import SawyerKinematics
 from robot.mock import CUBE_SIDE, MockSawyer, score_cubes
-from robot.planner import Plan, plan_program
+from robot.planner import Plan, plan_program, robot_limits
 from robot.program import TaskEvent, build_program
+from robot.timing import JointWaypoint, time_path
+from robot.trajectory import PoiMark, RobotTrajectory
 
 if TYPE_CHECKING:
     from conftest import TruthTake
@@ -114,3 +116,29 @@ def test_manual_gripper_grasps_the_cube_under_the_tip(
         robot.set_gripper(False)
         assert robot.held_cube is None
         assert robot.cubes()[5][2] == pytest.approx(config.table_z + CUBE_SIDE / 2)
+
+
+def test_realtime_execution_gives_the_same_result(
+    config: RobotConfig, kinematics: SawyerKinematics
+) -> None:
+    """Pacing with the wall clock changes nothing but the pace (a short trajectory)."""
+    rest = np.array(config.rest_pose)
+    step = np.array([0.02, 0, 0, 0, 0, 0, 0])
+    wps = [
+        JointWaypoint(q=rest, label="start", stop=True),
+        JointWaypoint(q=rest + step, label="grasp", stop=True, hold=0.05, gripper="close"),
+        JointWaypoint(q=rest, label="release", stop=True, hold=0.05, gripper="open"),
+    ]
+    tip, _ = kinematics.forward(rest + step)
+    path = time_path(wps, robot_limits(kinematics, config), rate=100.0)
+    ptip, _ = kinematics.forward(path.q)
+    pois = tuple(PoiMark(e.sample, e.label, e.action, ptip[e.sample]) for e in path.gripper_events)
+    trajectory = RobotTrajectory(path.t, path.q, path.qd, path.qdd, ptip, path.gripper, pois, 100.0)
+    results = []
+    for realtime in (False, True):
+        cfg = dataclasses.replace(config, mock=MockConfig(realtime=realtime))
+        with MockSawyer(cfg, kinematics, cubes={3: tip}) as robot:
+            report = robot.execute(trajectory)
+            results.append((report.gripper_actions, robot.cubes()[3].round(6).tolist()))
+    assert results[0] == results[1]
+    assert results[0][0][0].startswith("close: grasped cube 3")
