@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from pathlib import Path
 from typing import IO, Any
 
@@ -155,6 +156,22 @@ def make_plan(
     return plan, kinematics
 
 
+_NUMBER_LIST = re.compile(r"\[\s+([-0-9.eE+]+(?:,\s+[-0-9.eE+]+)*)\s+\]")
+
+
+def _program_writer(document: dict[str, Any]) -> Any:
+    """Indented JSON with each list of numbers on one line (a waypoint reads at a glance)."""
+    text = json.dumps(document, indent=2)
+    text = _NUMBER_LIST.sub(
+        lambda m: "[" + ", ".join(v.strip() for v in m[1].split(",")) + "]", text
+    )
+
+    def write(handle: IO[Any]) -> None:
+        handle.write(text + "\n")
+
+    return write
+
+
 def _trajectory_writer(plan: Plan) -> Any:
     table = plan.trajectory.table()
     formats = ["%.4f"] + ["%.7f"] * 7 + ["%.6f"] * 3 + ["%d"]
@@ -207,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
     ]
     take_io.write_all_or_nothing(
         {
-            folder / PROGRAM_FILE: take_io.json_writer(document),
+            folder / PROGRAM_FILE: _program_writer(document),
             folder / TRAJECTORY_FILE: _trajectory_writer(plan),
         }
     )
