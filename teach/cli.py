@@ -46,8 +46,14 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
-    """The parser with every registered sub-command."""
+def build_parser(
+    only: str | None = None,
+) -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
+    """The parser with every registered sub-command, or with ``only`` that one.
+
+    Command modules import what they need (OpenCV, rerun, ROS, ...) at the top, so a
+    command imports only its own module: ``teach correct`` does not pay for the camera.
+    """
     parser = argparse.ArgumentParser(
         prog="teach", description="Robot programming by demonstration, corrected by vision."
     )
@@ -55,6 +61,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     modules: dict[str, ModuleType] = {}
     for name, module_name in COMMANDS.items():
+        if only is not None and name != only:
+            continue
         module = importlib.import_module(module_name)
         modules[name] = module
         command_parser = sub.add_parser(name, help=module.HELP, description=module.HELP)
@@ -64,8 +72,10 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``teach`` console script."""
-    parser, modules = build_parser()
-    args = parser.parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    first = arguments[0] if arguments else None
+    parser, modules = build_parser(first if first in COMMANDS else None)
+    args = parser.parse_args(arguments)
     try:
         return int(modules[args.command].run(args))
     except (TeachError, DriverError) as err:
