@@ -99,7 +99,7 @@ def blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(expanded=True),
+        rrb.TimePanel(expanded=True, timeline=TAKE_TIME),
         collapse_panels=True,
     )
 
@@ -147,17 +147,17 @@ def log_objects(rec: rr.RecordingStream, objects: ObjectObservations) -> None:
     for object_id in objects.object_ids():
         t, p = objects.track(object_id)
         path = f"{OBJECTS}/{object_id}"
-        rec.log(
-            path,
-            rr.Boxes3D.from_fields(
-                half_sizes=[[CUBE_HALF] * 3], labels=[str(object_id)], show_labels=True
-            ),
-            static=True,
-        )
         # Several sightings can share a time stamp (one camera frame); keep the last.
         keep = np.append(np.diff(t) > 0, True)
+        n = int(np.count_nonzero(keep))
         rec.send_columns(
-            path, indexes=_take_times(t[keep]), columns=rr.Boxes3D.columns(centers=p[keep])
+            path,
+            indexes=_take_times(t[keep]),
+            columns=rr.Boxes3D.columns(
+                centers=p[keep],
+                half_sizes=np.full((n, 3), CUBE_HALF),
+                labels=[str(object_id)] * n,
+            ),
         )
 
 
@@ -241,11 +241,19 @@ def log_correction(rec: rr.RecordingStream, document: Mapping[str, Any]) -> None
 
 def log_trigger(rec: rr.RecordingStream, trigger: TriggerSignal, end: float) -> None:
     """The trigger as a step series 0/1 on the take timeline (``trigger``)."""
-    t = np.repeat(trigger.t, 2)[1:]
-    value = np.repeat(trigger.pressed.astype(np.float64), 2)[:-1]
-    t = np.append(t, max(end, float(trigger.t[-1])))
-    value = np.append(value, float(trigger.pressed[-1]))
-    rec.log(TRIGGER, rr.SeriesLines(names=["trigger pressed"], widths=[2.0]), static=True)
+    # One row per change, drawn as a step (plus the last value held to the end).
+    t = np.append(trigger.t, max(end, float(trigger.t[-1])))
+    value = np.append(trigger.pressed, trigger.pressed[-1]).astype(np.float64)
+    rec.log(
+        TRIGGER,
+        rr.SeriesLines(
+            names=["trigger pressed"],
+            widths=[2.0],
+            aggregation_policy="off",
+            interpolation_mode="StepAfter",
+        ),
+        static=True,
+    )
     rec.send_columns(TRIGGER, indexes=_take_times(t), columns=rr.Scalars.columns(scalars=value))
 
 

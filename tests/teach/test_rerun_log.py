@@ -101,14 +101,12 @@ def test_the_recording_holds_every_entity_path_of_the_take(take: Path, recording
     assert rows[f"/{rerun_log.IMU}/hand/acc"] == 50 + 1
 
 
-def test_the_trigger_series_is_a_step_of_the_file(take: Path, recording: Path) -> None:
+def test_the_trigger_series_holds_every_change_of_the_file(take: Path, recording: Path) -> None:
     trigger = take_io.read_trigger(take)
     assert trigger is not None
     values = [v[0] if isinstance(v, list) else v for v in column(recording, "/trigger", "scalars")]
-    # Each change is two samples (old value, new value) at the change time.
-    assert values[0] == float(trigger.pressed[0])
-    changes = int(np.count_nonzero(np.diff(np.asarray(values)) != 0))
-    assert changes == trigger.t.size - 1
+    # One row per change (drawn as a step), and the last value held to the take's end.
+    assert values == [float(v) for v in trigger.pressed] + [float(trigger.pressed[-1])]
 
 
 def test_the_file_carries_the_blueprint(recording: Path) -> None:
