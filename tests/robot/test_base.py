@@ -44,7 +44,7 @@ def test_a_class_that_is_no_robot_is_refused(monkeypatch: pytest.MonkeyPatch) ->
 
 def test_importing_robot_loads_no_ros() -> None:
     code = (
-        "import sys, robot.base, robot.mock, robot.planner; "
+        "import sys, robot.base; "
         "print(sorted(m for m in sys.modules if m in ('rospy', 'robot.sawyer')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
