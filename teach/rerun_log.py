@@ -450,7 +450,7 @@ def log_take_folder(
                 text = entry.get("text") or f"state: {entry.get('state')}"
                 if "text" in entry and "state" in entry:
                     text = f"[{entry['state']}] {text}"
-                log_session_event(rec, float(entry["t"]), str(text))
+                log_session_event(rec, float(entry.get("take_t", entry["t"])), str(text))
         rec.reset_time()
         logged.append("raw/session.jsonl")
     return logged

@@ -104,17 +104,29 @@ class StateMachine:
         with self.path.open("a") as handle:
             handle.write(json.dumps(entry) + "\n")
 
-    def go(self, state: State, note: str = "") -> None:
-        """Move to ``state`` (TeachError if the transition is not allowed)."""
+    def go(self, state: State, note: str = "", *, take_t: float | None = None) -> None:
+        """Move to ``state`` (TeachError if the transition is not allowed).
+
+        ``take_t`` is the take time of the transition when it happens during the stream
+        (the rerun view puts the entry there; otherwise at the session's elapsed time).
+        """
         if state is not State.DONE and state not in TRANSITIONS[self.state]:
             raise TeachError(f"session: no transition {self.state.value} → {state.value}")
         self.state = state
         self.history.append((self.elapsed, state))
-        self._write({"state": state.value, **({"text": note} if note else {})})
+        entry: dict[str, Any] = {"state": state.value}
+        if note:
+            entry["text"] = note
+        if take_t is not None:
+            entry["take_t"] = round(take_t, 4)
+        self._write(entry)
 
-    def note(self, text: str) -> None:
+    def note(self, text: str, *, take_t: float | None = None) -> None:
         """A message in the current state."""
-        self._write({"state": self.state.value, "text": text})
+        entry: dict[str, Any] = {"state": self.state.value, "text": text}
+        if take_t is not None:
+            entry["take_t"] = round(take_t, 4)
+        self._write(entry)
 
 
 # ------------------------------------------------------------------------------ raw streams

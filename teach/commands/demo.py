@@ -152,9 +152,9 @@ def replay(folder: Path, config: RobotConfig, *, uncorrected: bool) -> Replay:
         robot.execute(plan.trajectory)
         final = robot.cubes()
         q = np.asarray(robot.last_actual_q, dtype=np.float64)
-    tool_p = np.array([kinematics.forward(qk)[0] for qk in q[::2]])
-    t = np.arange(q.shape[0])[::2] / plan.trajectory.rate
-    return Replay(score_cubes(final, layout.targets), {"t": t, "tool_p": tool_p, "q": q[::2]})
+    tool_p, _ = kinematics.forward(q)
+    t = np.arange(q.shape[0]) / plan.trajectory.rate
+    return Replay(score_cubes(final, layout.targets), {"t": t, "tool_p": tool_p, "q": q})
 
 
 def success_table(replays: dict[str, Replay]) -> Table:

@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         machine.go(State.HEALTH_CHECK)
         health_check(cell, console, args.force)
-        machine.go(State.CALIBRATION, "hold the still pose")
+        machine.go(State.CALIBRATION, "hold the still pose", take_t=cell.calibration_start)
         if _ask(console, "Enter: start (q: quit) ", interactive, "") == "q":
             machine.go(State.DONE, "quit before recording")
             return 0
@@ -153,9 +153,11 @@ def run(args: argparse.Namespace) -> int:
         with live:
             for sample in cell.stream(args.speed):
                 if machine.state is State.CALIBRATION and sample.t >= calibration_end:
-                    machine.go(State.ARMED)
+                    machine.go(State.ARMED, take_t=sample.t)
                 if machine.state is State.ARMED and sample.t >= 0.0:
-                    machine.go(State.RECORDING, "the operator starts the demonstration")
+                    machine.go(
+                        State.RECORDING, "the operator starts the demonstration", take_t=sample.t
+                    )
                 recorder.write(sample)
                 now = time.monotonic()
                 if interactive and now - last_view > 0.25:
