@@ -114,14 +114,23 @@ for _count in {count for _, count in REAL_ITEMS.values()}:
     _REAL_STRUCTS[(_count, Precision.FLOAT64)] = struct.Struct(f">{_count}d")
 
 
+_SIZES: dict[int, int | None] = {}
+
+
 def expected_size(xdi: int) -> int | None:
     """The value size of a known identifier, or None when it is unknown here."""
+    try:
+        return _SIZES[xdi]
+    except KeyError:
+        pass
+    size: int | None
     if xdi in _INT_STRUCTS:
-        return _INT_STRUCTS[xdi].size
-    real = REAL_ITEMS.get(xdi & 0xFFF0)
-    if real is None:
-        return None
-    return real[1] * _VALUE_SIZE[Precision(xdi & 0x3)]
+        size = _INT_STRUCTS[xdi].size
+    else:
+        real = REAL_ITEMS.get(xdi & 0xFFF0)
+        size = None if real is None else real[1] * _VALUE_SIZE[Precision(xdi & 0x3)]
+    _SIZES[xdi] = size
+    return size
 
 
 Vector = tuple[float, ...]
@@ -141,9 +150,11 @@ class UtcTime:
     flags: int
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class MtData2:
     """The decoded items of one MTData2 message (None where an item was absent).
+
+    Read-only by convention (not frozen: a frozen init costs more than the decoding).
 
     Units as sent: m/s² (accelerations), rad/s (rates of turn), degrees (Euler angles),
     Pa, °C; quaternions scalar-first ``(q0=w, q1, q2, q3)``.
@@ -218,53 +229,85 @@ def well_formed(payload: bytes) -> bool:
     """Whether ``payload`` splits exactly into items of consistent sizes (no decoding)."""
     n = len(payload)
     pos = 0
+    sizes = _SIZES
     while pos < n:
         if pos + 3 > n:
             return False
         xdi = (payload[pos] << 8) | payload[pos + 1]
         size = payload[pos + 2]
-        expected = expected_size(xdi)
+        expected = sizes[xdi] if xdi in sizes else expected_size(xdi)
         if expected is not None and expected != size:
             return False
         pos += 3 + size
     return pos == n
 
 
-def _real(xdi: int, value: bytes) -> Vector:
-    count = REAL_ITEMS[xdi & 0xFFF0][1]
-    precision = xdi & 0x3
-    raw = _REAL_STRUCTS[(count, precision)].unpack(value)
-    if precision == Precision.FLOAT32 or precision == Precision.FLOAT64:
-        return tuple(float(v) for v in raw)
-    if precision == Precision.FP1220:
-        return tuple(v / 1048576.0 for v in raw)
-    # fp16.32: a 32-bit fraction followed by a signed 16-bit integer part.
-    return tuple(raw[2 * k + 1] + raw[2 * k] / 4294967296.0 for k in range(count))
+# xdi -> (kind, field name, struct, value count, orientation coordinates or None)
+_Decoder = tuple[int, str, struct.Struct, int, "Coordinates | None"]
+_DECODERS: dict[int, _Decoder | None] = {}
+_INT, _UTC, _RANGE, _FLOAT, _FP1220, _FP1632 = range(6)
+
+
+def _decoder(xdi: int) -> _Decoder | None:
+    if xdi in _DECODERS:
+        return _DECODERS[xdi]
+    decoder: _Decoder | None = None
+    if xdi in INT_ITEMS:
+        kind = _UTC if xdi == Xdi.UtcTime else _RANGE if xdi == Xdi.FrameRange else _INT
+        decoder = (kind, INT_ITEMS[xdi][0], _INT_STRUCTS[xdi], 1, None)
+    elif xdi & 0xFFF0 in REAL_ITEMS:
+        name, count = REAL_ITEMS[xdi & 0xFFF0]
+        precision = xdi & 0x3
+        kind = (_FLOAT, _FP1220, _FP1632, _FLOAT)[precision]
+        coords = Coordinates(xdi & 0xC) if xdi & 0xF000 == 0x2000 else None
+        decoder = (kind, name, _REAL_STRUCTS[(count, precision)], count, coords)
+    _DECODERS[xdi] = decoder
+    return decoder
 
 
 def parse(payload: bytes) -> MtData2:
     """Decode an MTData2 payload; raise :class:`ProtocolError` if it is malformed."""
     fields: dict[str, object] = {}
     unknown: list[tuple[int, bytes]] = []
-    for xdi, value in iter_items(payload):
-        integer = INT_ITEMS.get(xdi)
-        if integer is not None:
-            unpacked = _INT_STRUCTS[xdi].unpack(value)
-            if xdi == Xdi.UtcTime:
-                fields["utc_time"] = UtcTime(*unpacked)
-            elif xdi == Xdi.FrameRange:
-                fields["frame_range"] = (unpacked[0], unpacked[1])
-            else:
-                fields[integer[0]] = unpacked[0]
+    n = len(payload)
+    pos = 0
+    decoders = _DECODERS
+    while pos < n:
+        if pos + 3 > n:
+            raise ProtocolError(f"MTData2: item header cut at byte {pos} of {n}")
+        xdi = (payload[pos] << 8) | payload[pos + 1]
+        size = payload[pos + 2]
+        start = pos + 3
+        pos = start + size
+        if pos > n:
+            raise ProtocolError(f"MTData2: item 0x{xdi:04X} of {size} bytes overruns the payload")
+        decoder = decoders[xdi] if xdi in decoders else _decoder(xdi)
+        if decoder is None:
+            unknown.append((xdi, bytes(payload[start:pos])))
             continue
-        real = REAL_ITEMS.get(xdi & 0xFFF0)
-        if real is None:
-            unknown.append((xdi, bytes(value)))
-            continue
-        values = _real(xdi, value)
-        fields[real[0]] = values[0] if real[1] == 1 else values
-        if xdi & 0xF000 == 0x2000:
-            fields["orientation_coordinates"] = Coordinates(xdi & 0xC)
+        kind, name, layout, count, coords = decoder
+        if layout.size != size:
+            raise ProtocolError(
+                f"MTData2: item 0x{xdi:04X} has {size} bytes, expected {layout.size}"
+            )
+        raw = layout.unpack_from(payload, start)
+        if kind == _FLOAT:
+            fields[name] = raw[0] if count == 1 else raw
+        elif kind == _INT:
+            fields[name] = raw[0]
+        elif kind == _FP1220:
+            values = tuple(v / 1048576.0 for v in raw)
+            fields[name] = values[0] if count == 1 else values
+        elif kind == _FP1632:
+            # fp16.32: a 32-bit fraction followed by a signed 16-bit integer part.
+            values = tuple(raw[2 * k + 1] + raw[2 * k] / 4294967296.0 for k in range(count))
+            fields[name] = values[0] if count == 1 else values
+        elif kind == _UTC:
+            fields[name] = UtcTime(*raw)
+        else:
+            fields[name] = (raw[0], raw[1])
+        if coords is not None:
+            fields["orientation_coordinates"] = coords
     if unknown:
         fields["unknown"] = tuple(unknown)
     return MtData2(**fields)  # type: ignore[arg-type]

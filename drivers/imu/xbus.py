@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 from drivers.errors import ProtocolError
+from drivers.imu.mtdata2 import well_formed
 
 PREAMBLE = 0xFA
 BID_MASTER = 0xFF
@@ -196,12 +197,6 @@ def decode(frame: bytes) -> Message:
     return Message(frame[1], frame[2], bytes(frame[header : header + length]))
 
 
-def _mtdata2_well_formed(payload: bytes) -> bool:
-    from drivers.imu.mtdata2 import well_formed
-
-    return well_formed(payload)
-
-
 def payload_plausible(mid: int, payload: bytes) -> bool:
     """Whether ``payload`` can be the payload of message ``mid``.
 
@@ -214,7 +209,7 @@ def payload_plausible(mid: int, payload: bytes) -> bool:
     if expected is not None and len(payload) != expected:
         return False
     if mid == Mid.MTData2:
-        return _mtdata2_well_formed(payload)
+        return well_formed(payload)
     return True
 
 
@@ -244,9 +239,13 @@ class StreamDecoder:
     follows garbage, a truncated frame or a corrupted frame is never lost.
 
     A candidate that passes the checksum is still rejected when a later candidate
-    starting inside it is also valid, reaches beyond it and is confirmed by the frame
-    that follows it while the first is not: this is what a truncated frame whose checksum
-    happens to match looks like.
+    starting inside it is also valid and reaches beyond it — unless only the first is
+    followed by a valid frame: this is what a truncated frame whose checksum happens to
+    match looks like.
+
+    The limit of an 8-bit checksum: a frame cut short and followed directly by corrupted
+    bytes (no valid frame starting inside it) passes with probability 1/256 and cannot be
+    told from a real frame.
     """
 
     accept: frozenset[int] = KNOWN_MIDS  # message ids this side may receive
@@ -345,7 +344,10 @@ class StreamDecoder:
                     theirs = self._confirmed(j + inner[2], final)
                     if mine is None or theirs is None:
                         return None
-                    if theirs and not mine:
+                    # A valid header inside a payload is far less likely than a cut frame
+                    # whose checksum happens to match: the later frame wins unless only
+                    # the earlier one is followed by a valid frame.
+                    if not (mine and not theirs):
                         return True
             j = buf.find(PREAMBLE, j + 1, end)
         return False

@@ -10,5 +10,6 @@ from __future__ import annotations
 SECTIONS: dict[str, str] = {
     "pipeline": "teach.bench.pipeline",
     "robot": "teach.bench.robot",
+    "drivers": "teach.bench.drivers",
     "session": "teach.bench.session",
 }

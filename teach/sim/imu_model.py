@@ -39,7 +39,7 @@ class ImuErrorModel:
     """Sensor errors (per axis, 1 sigma)."""
 
     gyro_bias: float = math.radians(0.2)  # rad/s, turn-on bias
-    gyro_bias_walk: float = math.radians(0.002)  # rad/s/√s, bias instability (random walk)
+    gyro_bias_walk: float = math.radians(0.00012)  # rad/s/√s: ~10 °/h in-run stability over 10 min
     gyro_scale: float = 0.002  # 1, scale-factor error
     gyro_noise: float = math.radians(0.01)  # rad/s/√Hz (MTw: 0.01 °/s/√Hz)
     acc_bias: float = 0.02  # m/s²
