@@ -1,6 +1,7 @@
 """Driver benchmarks: Xbus decoding, ArUco detection + pose, inertial estimation.
 
-Each number is measured on one core (OpenCV limited to one thread). Targets from the
+Each number is CPU time of this single-threaded process (OpenCV limited to one thread),
+i.e. one core, so other load on the machine does not distort it. Targets from the
 drivers issue: ≥ 50,000 MTData2 packets/s (three MTws at 100 Hz need 300), ≥ 60 frames/s
 of 752×480, < 1 s for ten minutes of three sensors.
 """
@@ -54,21 +55,21 @@ def bench_xbus(packets: int) -> tuple[float, float]:
     data = xbus_stream(packets, np.random.default_rng(0))
     chunks = [data[i : i + 65536] for i in range(0, len(data), 65536)]
     decoder = xbus.StreamDecoder(accept=xbus.FROM_DEVICE)
-    start = time.perf_counter()
+    start = time.process_time()
     n = 0
     for chunk in chunks:
         for message in decoder.feed(chunk):
             mtdata2.parse(message.payload)
             n += 1
-    parse_rate = n / (time.perf_counter() - start)
+    parse_rate = n / (time.process_time() - start)
     decoder = xbus.StreamDecoder(accept=xbus.FROM_DEVICE)
     sampler = XbusSampler({"upper_arm": None, "forearm": None, "hand": None}, 100.0)
     sampler.set_bus([0x00B44B01, 0x00B44B02, 0x00B44B03])
-    start = time.perf_counter()
+    start = time.process_time()
     for chunk in chunks:
         for message in decoder.feed(chunk):
             sampler.handle(message)
-    sample_rate = len(sampler.queue) / (time.perf_counter() - start)
+    sample_rate = len(sampler.queue) / (time.process_time() - start)
     assert n == packets and len(sampler.queue) == packets
     return parse_rate, sample_rate
 
@@ -82,7 +83,7 @@ def bench_aruco(frames: int) -> tuple[float, float, int]:
     detector = CubeMarkerDetector(aruco, intrinsics)
     rng = np.random.default_rng(1)
     images = []
-    render_start = time.perf_counter()
+    render_start = time.process_time()
     for _ in range(frames):
         cubes = [
             (i, np.array([rng.uniform(0.48, 0.82), rng.uniform(-0.3, 0.3), 0.015]),
@@ -90,10 +91,10 @@ def bench_aruco(frames: int) -> tuple[float, float, int]:
             for i in (3, 11, 17, 29)
         ]  # fmt: skip
         images.append(renderer.render(cubes))
-    render_time = time.perf_counter() - render_start
-    start = time.perf_counter()
+    render_time = time.process_time() - render_start
+    start = time.process_time()
     found = sum(len(detector.detect(image)) for image in images)
-    detect_rate = frames / (time.perf_counter() - start)
+    detect_rate = frames / (time.process_time() - start)
     return detect_rate, frames / render_time, found
 
 
@@ -109,16 +110,16 @@ def bench_inertial(minutes: float) -> tuple[float, float, int]:
     motion = simulate_arm(demo, params, ArmModel(), rng)
     signals = mtw_signals(motion, params, ImuErrorModel(), rng)
     inputs = {k: SegmentSignals(motion.t, s.acc, s.gyr) for k, s in signals.items()}
-    start = time.perf_counter()
+    start = time.process_time()
     est = estimate(inputs, params, calibration_start=motion.calibration_start)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     error = np.linalg.norm(est.tip[motion.take_start :] - demo.tip, axis=1)
     return elapsed, float(error.mean()), int(motion.t.shape[0])
 
 
 def run(quick: bool) -> None:
     console = Console()
-    table = Table(title="Driver throughput (one core)")
+    table = Table(title="Driver throughput (one core, CPU time)")
     for column in ("measurement", "result", "target"):
         table.add_column(column, justify="right" if column != "measurement" else "left")
     packets = 20_000 if quick else 150_000
