@@ -15,13 +15,15 @@ Checks, each giving a reason:
   paired place, seconds apart, so the IMU's heading error is the same at both ends) the
   move's horizontal length by the IMU and by the camera differ by more than
   ``consistency_tolerance``, or the cube placed is not the cube picked. A distance is
-  blind to heading and offset, so only the camera's error on each end is left
-  (``review``). Pairs far apart in time cannot be compared this way: the heading drifts.
+  blind to heading and offset, so only the IMU's short-term change and the camera's error
+  on each end are left (``review``). Pairs far apart in time cannot be compared this
+  way: the heading drifts.
 - **ambiguous assignment** — another cube the camera allows for the same event, of the
   same type and in time, lies within ``ambiguity_margin`` of the chosen one's distance
   from the predicted hand position (``review``).
 - **poor registration** — no pair, fewer than ``min_paired_share`` of the events paired,
-  or a global-model RMS residual above ``max_rms_residual`` (``redo``).
+  (``redo``). Each pair's leave-one-out residual under its neighbours' local heading +
+  offset model is reported (not judged: across a long idle the heading drifts).
 
 Verdict: ``redo`` on poor registration or when more than half the events are off target
 or unpaired; ``review`` on any other reason; ``ok`` otherwise.
@@ -41,7 +43,7 @@ from pipeline.robust.model import HeadingOffset
 from pipeline.robust.pairing import kinds_match, time_gap
 from pipeline.robust.params import RobustParams
 from pipeline.robust.rest_tracking import ObjectEvent, track_rests
-from pipeline.types import Correction, FloatArray, ObjectObservations, TriggerSignal
+from pipeline.types import Correction, FloatArray, HandTrajectory, ObjectObservations, TriggerSignal
 
 VERDICTS = ("ok", "review", "redo")
 
@@ -54,20 +56,19 @@ class QualityParams:
     ----------
     event_tolerance : m. Half a cube side: a corrected event farther than this from the
         cube it acts on would put the pinch off the cube's centre by half its size.
-    consistency_tolerance : m. Twice the camera's largest error (2 × 18.8 mm): the IMU's
-        and the camera's length of one move differ by at most the error of each end.
+    consistency_tolerance : m. The IMU's largest mean error (61.8 mm): within one move
+        (seconds) the IMU's error changes by less than its whole size, and the camera's
+        error on each end (≤ 18.8 mm) is smaller still; a wrong pair moves an end by the
+        distance to another cube or spot.
     ambiguity_margin : m. One cube side: two candidate cubes whose distances from the
         predicted hand differ by less cannot be told apart by the IMU.
-    max_rms_residual : m. Twice the IMU's largest mean error (61.8 mm): a heading +
-        offset model leaving more is not a registration.
     min_paired_share : 1. At least half of the events must be paired.
     time_tolerance : s. As in :class:`~pipeline.robust.params.RobustParams`.
     """
 
     event_tolerance: float = 0.015  # m, CUBE_SIDE / 2
-    consistency_tolerance: float = 0.0376  # m, 2 * CAMERA_ERROR_MAX
+    consistency_tolerance: float = 0.0618  # m, IMU_ERROR_MAX
     ambiguity_margin: float = 0.030  # m, CUBE_SIDE
-    max_rms_residual: float = 0.124  # m, 2 * IMU_ERROR_MAX
     min_paired_share: float = 0.5
     time_tolerance: float = 0.3  # s, 3 camera frame periods
 
@@ -76,7 +77,6 @@ class QualityParams:
             "event_tolerance",
             "consistency_tolerance",
             "ambiguity_margin",
-            "max_rms_residual",
             "time_tolerance",
         ):
             if not getattr(self, name) > 0:
@@ -96,6 +96,7 @@ class PairQuality:
     t: float  # s, the pair's event time
     residual: float  # m, 3-D, after the global model
     local_residual: float  # m, |IMU − camera| length of its move (nan: not in a paired move)
+    loo_residual: float  # m, horizontal, from where the other pairs' local model puts it
     ambiguous: bool
     confidence: float
 
@@ -107,6 +108,7 @@ class PairQuality:
             "t": self.t,
             "residual_m": self.residual,
             "local_residual_m": None if np.isnan(self.local_residual) else self.local_residual,
+            "loo_residual_m": self.loo_residual,
             "ambiguous": self.ambiguous,
             "confidence": self.confidence,
         }
@@ -187,6 +189,7 @@ def _name(kind: str | None) -> str:
 
 def assess(
     correction: Correction,
+    hand: HandTrajectory,
     objects: ObjectObservations,
     trigger: TriggerSignal | None = None,
     params: QualityParams | None = None,
@@ -196,6 +199,8 @@ def assess(
     Parameters
     ----------
     correction : the result of ``pipeline.correct`` (any mode).
+    hand : the raw (inertial) hand trajectory the correction started from: the hand's
+        dwell around each trigger change is found on it, as the robust mode does.
     objects : the camera detections the correction used.
     trigger : the trigger changes, if the take has them (events are then the presses and
         releases; without, the paired hand POIs).
@@ -223,7 +228,7 @@ def assess(
     # paired hand POIs.
     event_list: list[HandEvent] = []
     if trigger is not None and trigger.changes()[0].size:
-        event_list = [ev for ev in trigger_events(traj, trigger, rp) if ev.anchored]
+        event_list = [ev for ev in trigger_events(hand, trigger, rp) if ev.anchored]
     else:
         for pair in correction.pairs:
             kind = kinds[pair.object_index] if pair.object_index < len(kinds) else None
@@ -304,6 +309,7 @@ def assess(
             )
             flags.add("residual above the camera's error")
     pair_checks: list[PairQuality] = []
+    loo = np.full(len(correction.pairs), np.nan)
     fallback = HeadingOffset(correction.transform.heading, correction.transform.T)
     pair_spans = [(H[p.hand_index].s, H[p.hand_index].e) for p in correction.pairs]
     for k, pair in enumerate(correction.pairs):
@@ -323,11 +329,19 @@ def assess(
         else:
             predicted = moved[k]
         event = HandEvent(H[pair.hand_index], pair_t[k], pair_kind[k], trigger is not None)
-        spots: list[FloatArray] = []
+        # Distinct candidates: another cube, or the same cube a cube side away or more
+        # (the camera may see one resting place as two spots a few mm apart).
+        spots: list[tuple[int | None, FloatArray]] = []
         for oe in _candidates(event, tracking.events, tol):
-            if all(np.linalg.norm(oe.poi.P[:2] - q[:2]) >= rp.rest_radius for q in spots):
-                spots.append(oe.poi.P)
-        dist = sorted(float(np.linalg.norm(q[:2] - predicted[:2])) for q in spots)
+            same = any(
+                (oe.poi.object_id == q_id or np.linalg.norm(oe.poi.P[:2] - q[:2]) < rp.rest_radius)
+                and np.linalg.norm(oe.poi.P[:2] - q[:2]) < qp.ambiguity_margin
+                for q_id, q in spots
+            )
+            if not same:
+                spots.append((oe.poi.object_id, oe.poi.P))
+        dist = sorted(float(np.linalg.norm(q[:2] - predicted[:2])) for _, q in spots)
+        loo[k] = float(np.linalg.norm((O_pairs[k] - predicted)[:2]))
         margin = dist[1] - dist[0] if len(dist) > 1 else float("inf")
         ambiguous = margin < qp.ambiguity_margin
         consistency = (
@@ -343,6 +357,7 @@ def assess(
                 t=pair_t[k],
                 residual=float(residuals[k]),
                 local_residual=float(local[k]),
+                loo_residual=loo[k],
                 ambiguous=ambiguous,
                 confidence=float(confidence),
             )
@@ -360,8 +375,6 @@ def assess(
         poor.append("no pair")
     elif event_list and len(correction.pairs) < qp.min_paired_share * len(event_list):
         poor.append(f"only {len(correction.pairs)} of {len(event_list)} events paired")
-    if residuals.size and rms > qp.max_rms_residual:
-        poor.append(f"RMS residual {rms * 1000:.0f} mm after the global model")
     for text in poor:
         reasons.append(f"poor registration: {text}")
         flags.add("poor registration")

@@ -1,11 +1,13 @@
 """Hand POIs of the robust mode: anchored by the trigger, or from stillness alone.
 
 The trigger closes the pinch, so every press is a grasp (pick) and every release a
-release (place), exact in time and in type. An event's hand POI is the still span of the
-hand around the trigger change, and its position is the mean of the still hand positions
-within ``event_window`` of the change (the pinch closes there). Stillnesses that hold no
-trigger change (rests, hesitations) become position-only POIs: they are not paired, but
-they are corrected like their neighbours and remain via-points of the program.
+release (place), exact in time and in type. An event's hand POI is positioned at the mean
+of the hand positions within ``event_window`` of the change (the pinch closes there), and
+spans the dwell around it: the contiguous time the hand stays horizontally within
+``dwell_radius`` (a cube side) of that position — the cube is on its spot until carried
+off its footprint. Stillnesses that hold no trigger change (rests, hesitations) become position-only
+POIs: they are not paired, but they are corrected like their neighbours and remain
+via-points of the program.
 
 Without ``trigger.csv`` every stillness of at least ``min_pause`` is a hand POI of
 unknown type, timed by its middle.
@@ -87,41 +89,37 @@ def trigger_events(
     inside = (change_t >= hand.t[0]) & (change_t <= hand.t[-1])
     change_t, pressed = change_t[inside], pressed[inside]
     spans = still_spans(hand, params)
-    starts = np.array([hand.t[a] for a, _ in spans])
-    ends = np.array([hand.t[b] for _, b in spans])
-    used: set[int] = set()
     events: list[HandEvent] = []
     for k, (t_change, is_press) in enumerate(zip(change_t, pressed, strict=True)):
-        t0, t1 = t_change - params.event_window, t_change + params.event_window
-        # The still span holding the change; if the hand moved right at the change (a
-        # hurried grasp), the window itself is the POI.
-        holding = np.flatnonzero((starts <= t_change) & (ends >= t_change))
-        if holding.size:
-            a, b = spans[int(holding[0])]
-            used.add(int(holding[0]))
-            s, e = float(hand.t[a]), float(hand.t[b])
-        else:
-            s, e = t0, t1
         # Neighbouring changes (a quick re-grasp) bound the span at the midpoints.
-        if k > 0:
-            s = max(s, 0.5 * (change_t[k - 1] + t_change))
-        if k + 1 < change_t.shape[0]:
-            e = min(e, 0.5 * (t_change + change_t[k + 1]))
-        s, e = min(s, t_change), max(e, t_change)
-        window = (hand.t >= max(s, t0)) & (hand.t <= min(e, t1))
-        if not np.any(window):
-            window = np.abs(hand.t - t_change) == np.min(np.abs(hand.t - t_change))
-        P: FloatArray = hand.p[window].mean(axis=0)
+        lo = 0.5 * (change_t[k - 1] + t_change) if k > 0 else -np.inf
+        hi = 0.5 * (t_change + change_t[k + 1]) if k + 1 < change_t.shape[0] else np.inf
+        near = np.abs(hand.t - t_change) <= params.event_window
+        if not np.any(near):
+            near = np.abs(hand.t - t_change) == np.min(np.abs(hand.t - t_change))
+        P: FloatArray = hand.p[near].mean(axis=0)
+        # The dwell: the samples around the change that stay within dwell_radius of P,
+        # horizontally — a cube is on its spot until carried off its footprint; lifting
+        # and lowering it are part of the dwell.
+        inside = (np.linalg.norm(hand.p[:, :2] - P[:2], axis=1) < params.dwell_radius) | near
+        inside &= (hand.t >= lo) & (hand.t <= hi)
+        centre = int(np.argmin(np.abs(hand.t - t_change)))
+        a = b = centre
+        while a > 0 and inside[a - 1]:
+            a -= 1
+        while b + 1 < hand.t.shape[0] and inside[b + 1]:
+            b += 1
+        s, e = min(float(hand.t[a]), float(t_change)), max(float(hand.t[b]), float(t_change))
         events.append(
             HandEvent(
-                poi=Poi(s=float(s), P=P, e=float(e)),
+                poi=Poi(s=s, P=P, e=e),
                 t=float(t_change),
                 kind="pick" if bool(is_press) else "place",
                 anchored=True,
             )
         )
-    for index, (a, b) in enumerate(spans):
-        if index in used or hand.t[b] - hand.t[a] < params.min_pause:
+    for a, b in spans:
+        if hand.t[b] - hand.t[a] < params.min_pause:
             continue
         poi = _poi(hand, a, b)
         if any(ev.poi.s <= poi.e and poi.s <= ev.poi.e for ev in events if ev.anchored):

@@ -26,7 +26,13 @@ from pipeline.errors import PipelineInputError
 from pipeline.robust.hand_events import HandEvent, position_only_events, trigger_events
 from pipeline.robust.local import LocalModel, fit_local
 from pipeline.robust.model import HeadingOffset, robust_fit
-from pipeline.robust.pairing import assign, compatibility, cost_matrix, global_search
+from pipeline.robust.pairing import (
+    assign,
+    compatibility,
+    cost_matrix,
+    global_search,
+    unique_in_time,
+)
 from pipeline.robust.params import RobustParams
 from pipeline.robust.rest_tracking import ObjectEvent, track_rests
 from pipeline.types import (
@@ -134,6 +140,7 @@ def pair_events(
         [[ev.kind is None or ev.kind == oe.kind for oe in object_events] for ev in chosen],
         dtype=bool,
     ).reshape(compatible.shape)
+    decided = unique_in_time(compatible, [oe.poi.object_id for oe in object_events])
     search = global_search(H, Ob, compatible, rp)
     model = search.model
     pairs: list[tuple[int, int]] = []
@@ -146,7 +153,7 @@ def pair_events(
                 else model.apply(H)
             )
             new_pairs = sorted(
-                assign(cost_matrix(predicted, Ob, kinds_ok, gaps, rp), rp.assignment_gate)
+                assign(cost_matrix(predicted, Ob, kinds_ok, gaps, rp, decided), rp.assignment_gate)
             )
             if new_pairs:
                 a_idx = [a for a, _ in new_pairs]

@@ -138,21 +138,45 @@ def _rotate(xy: FloatArray, theta: float) -> FloatArray:
     return np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
 
 
+def unique_in_time(compatible: np.ndarray, object_ids: list[int | None]) -> np.ndarray:
+    """(n_h, n_o) pairs that time alone decides.
+
+    A hand event whose compatible object events are all of one cube, and an object event
+    compatible with that hand event only: the camera saw exactly that cube leave (or
+    reach) a spot while the trigger closed (or opened) and no other.
+    """
+    n_h, n_o = compatible.shape
+    out = np.zeros((n_h, n_o), dtype=bool)
+    per_object = compatible.sum(axis=0)
+    for i in range(n_h):
+        js = np.flatnonzero(compatible[i])
+        if js.size and len({object_ids[j] for j in js}) == 1:
+            out[i, js] = per_object[js] == 1
+    return out
+
+
 def cost_matrix(
     predicted: FloatArray,
     Ob: FloatArray,
     kinds_ok: np.ndarray,
     gaps: FloatArray,
     params: RobustParams,
+    decided: np.ndarray | None = None,
 ) -> FloatArray:
     """Combined spatial + temporal cost (n_h, n_o); ∞-like where the types disagree.
 
     Parameters
     ----------
     predicted : (n_h, 3) where the model puts each hand POI, m.
+    decided : (n_h, n_o) pairs time alone decides (:func:`unique_in_time`): their spatial
+        cost is capped at half the gate, so that a heading drifting faster than the model
+        follows cannot leave them unpaired; space still orders them among themselves.
     """
     d_s = np.linalg.norm(Ob[None, :, :] - predicted[:, None, :], axis=2)
-    cost = (d_s / params.kernel_width) ** 2 + (gaps / params.frame_period) ** 2
+    spatial = (d_s / params.kernel_width) ** 2
+    if decided is not None:
+        spatial = np.where(decided, np.minimum(spatial, 0.5 * params.assignment_gate), spatial)
+    cost = spatial + (gaps / params.frame_period) ** 2
     return np.where(kinds_ok, cost, INFEASIBLE)
 
 

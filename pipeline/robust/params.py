@@ -44,6 +44,8 @@ class RobustParams:
         one detection is as likely a cube passing by in the pinch).
     still_radius : m. The hand is still while it stays within this radius (a third of a
         cube side: far above the IMU's millimetre jitter, below the size of any reach).
+    dwell_radius : m. One cube side: around a trigger change the hand dwells at the cube
+        while it stays this close (horizontally) to where the pinch closed or opened.
     min_pause : s. Shortest stillness taken as a position-only hand POI (five camera frames).
     event_window : s. Half-width of the window around a trigger change whose still hand
         positions are averaged into the event's hand POI (two camera frames: the pinch
@@ -68,6 +70,7 @@ class RobustParams:
     rest_radius: float = 0.015  # m, CUBE_SIDE / 2
     rest_min_detections: int = 2
     still_radius: float = 0.010  # m, CUBE_SIDE / 3
+    dwell_radius: float = 0.030  # m, CUBE_SIDE
     min_pause: float = 0.5  # s, 5 frame periods
     event_window: float = 0.2  # s, 2 frame periods
     kernel_width: float = 0.030  # m, CUBE_SIDE
@@ -82,6 +85,7 @@ class RobustParams:
             "time_tolerance",
             "rest_radius",
             "still_radius",
+            "dwell_radius",
             "min_pause",
             "event_window",
             "kernel_width",

@@ -9,7 +9,7 @@ import pytest
 from pipeline import correct
 from pipeline.params import PipelineParams
 from pipeline.quality import QualityParams, assess
-from pipeline.robust.params import CAMERA_ERROR_MAX, CUBE_SIDE, IMU_ERROR_MAX
+from pipeline.robust.params import CUBE_SIDE, IMU_ERROR_MAX
 from pipeline.types import HandTrajectory, Pair
 from teach.sim.takes import simulate_table_task
 
@@ -24,14 +24,13 @@ def take():
 def test_tolerances_come_from_the_sensor_facts():
     params = QualityParams()
     assert params.event_tolerance == pytest.approx(CUBE_SIDE / 2)
-    assert params.consistency_tolerance == pytest.approx(2 * CAMERA_ERROR_MAX)
+    assert params.consistency_tolerance == pytest.approx(IMU_ERROR_MAX)
     assert params.ambiguity_margin == pytest.approx(CUBE_SIDE)
-    assert params.max_rms_residual == pytest.approx(2 * IMU_ERROR_MAX, abs=1e-3)
 
 
 def test_a_good_correction_is_ok_with_confident_pairs(take):
     sim, correction = take
-    quality = assess(correction, sim.objects, sim.trigger)
+    quality = assess(correction, sim.hand, sim.objects, sim.trigger)
     assert quality.verdict == "ok", quality.reasons
     assert len(quality.pairs) == len(correction.pairs)
     assert min(p.confidence for p in quality.pairs) > 0.5
@@ -42,7 +41,10 @@ def test_a_good_correction_is_ok_with_confident_pairs(take):
 def test_a_missing_pair_is_an_unpaired_event(take):
     sim, correction = take
     quality = assess(
-        dataclasses.replace(correction, pairs=correction.pairs[1:]), sim.objects, sim.trigger
+        dataclasses.replace(correction, pairs=correction.pairs[1:]),
+        sim.hand,
+        sim.objects,
+        sim.trigger,
     )
     assert quality.verdict == "review"
     assert "unpaired event" in quality.flags
@@ -62,7 +64,9 @@ def test_a_pick_and_place_of_different_cubes_is_flagged(take):
         if poi.object_id != cube and correction.object_kinds[j] == "place"
     )
     pairs[first_place] = Pair(pairs[first_place].hand_index, other, 0.0)
-    quality = assess(dataclasses.replace(correction, pairs=pairs), sim.objects, sim.trigger)
+    quality = assess(
+        dataclasses.replace(correction, pairs=pairs), sim.hand, sim.objects, sim.trigger
+    )
     assert quality.flagged
     assert "residual above the camera's error" in quality.flags
 
@@ -70,21 +74,23 @@ def test_a_pick_and_place_of_different_cubes_is_flagged(take):
 def test_a_correction_off_the_cubes_is_redone(take):
     sim, correction = take
     moved = HandTrajectory(t=correction.corrected.t, p=correction.corrected.p + [0.05, 0.0, 0.0])
-    quality = assess(dataclasses.replace(correction, corrected=moved), sim.objects, sim.trigger)
+    quality = assess(
+        dataclasses.replace(correction, corrected=moved), sim.hand, sim.objects, sim.trigger
+    )
     assert quality.verdict == "redo"
     assert "off target" in quality.flags
 
 
 def test_no_pair_is_a_poor_registration(take):
     sim, correction = take
-    quality = assess(dataclasses.replace(correction, pairs=[]), sim.objects, sim.trigger)
+    quality = assess(dataclasses.replace(correction, pairs=[]), sim.hand, sim.objects, sim.trigger)
     assert quality.verdict == "redo"
     assert "poor registration" in quality.flags
 
 
 def test_without_trigger_the_paired_pois_are_the_events(take):
     sim, correction = take
-    quality = assess(correction, sim.objects, None)
+    quality = assess(correction, sim.hand, sim.objects, None)
     assert len(quality.events) == len(correction.pairs)
     assert quality.verdict == "ok", quality.reasons
 
@@ -92,7 +98,7 @@ def test_without_trigger_the_paired_pois_are_the_events(take):
 def test_paper_mode_corrections_can_be_assessed():
     sim = simulate_table_task(2, 0)
     correction = correct(sim.hand, sim.objects, sim.trigger, PipelineParams(mode="paper"))
-    quality = assess(correction, sim.objects, sim.trigger)
+    quality = assess(correction, sim.hand, sim.objects, sim.trigger)
     assert quality.verdict in ("ok", "review", "redo")
     assert len(quality.events) == len(sim.demo.events)
     np.testing.assert_equal(len(quality.pairs), len(correction.pairs))

@@ -1,0 +1,178 @@
+"""Monte Carlo suite: ``paper`` and ``robust`` side by side on random takes.
+
+For each noise level (the paper's, and twice it) ``N`` random takes
+(:mod:`teach.sim.montecarlo`) are corrected by both modes; printed per mode: success rate
+(every pick and place within 30 mm horizontally — the paper's criterion), strict success
+(every event within 10 mm in 3-D), median and 95th-percentile event error (horizontal,
+pooled over all events), whole-trajectory RMSE (median over takes), and the quality
+verdict's flag rates (share of failing takes flagged ``review``/``redo``, share of
+succeeding takes flagged). A take whose correction raises counts as a failure, with its
+raw IMU errors, and as flagged (the user is told). Two worker processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+TITLE = "Monte Carlo: paper vs robust on random takes"
+MODES = ("paper", "robust")
+NOISES = ("paper", "hard")
+TAKES = 200  # per noise level
+QUICK_TAKES = 12
+WORKERS = 2
+
+
+@dataclass
+class ModeResult:
+    """One take corrected by one mode."""
+
+    success: bool
+    strict: bool
+    errors: list[float]  # m, horizontal, per event
+    rmse: float  # m
+    flagged: bool
+    verdict: str
+    crashed: bool
+    seconds: float
+    flags: list[str] = field(default_factory=list)
+
+
+def run_take(job: tuple[int, str]) -> dict[str, Any]:
+    """Simulate random take ``seed`` at ``noise`` and correct it with every mode."""
+    seed, noise_name = job
+    from pipeline import correct
+    from pipeline.params import PipelineParams
+    from pipeline.quality import assess
+    from pipeline.types import HandTrajectory
+    from teach.sim.montecarlo import random_take
+    from teach.sim.score import score_events, trajectory_rmse
+    from teach.sim.sensors import NoiseModel
+    from teach.sim.takes import truth_json
+
+    spec, sim = random_take(seed, NoiseModel.named(noise_name))
+    truth = truth_json(sim)
+    true = HandTrajectory(t=sim.demo.t, p=sim.demo.tip)
+    out: dict[str, Any] = {
+        "seed": seed,
+        "noise": noise_name,
+        "duration": sim.demo.duration,
+        "moves": len(sim.plan.moves),
+        "cubes": len(sim.plan.cubes),
+        "multi_move": spec.multi_move,
+        "put_back": spec.put_back,
+    }
+    for mode in MODES:
+        start = time.perf_counter()
+        try:
+            correction = correct(sim.hand, sim.objects, sim.trigger, PipelineParams(mode=mode))
+            quality = assess(correction, sim.hand, sim.objects, sim.trigger)
+            score = score_events(correction.corrected, truth)
+            result = ModeResult(
+                success=score.success,
+                strict=score.strict_success,
+                errors=[float(e) for e in score.horizontal],
+                rmse=trajectory_rmse(correction.corrected, true),
+                flagged=quality.flagged,
+                verdict=quality.verdict,
+                crashed=False,
+                seconds=time.perf_counter() - start,
+                flags=quality.flags,
+            )
+        except Exception:  # a crash is a failed take the user is told about
+            score = score_events(sim.hand, truth)
+            result = ModeResult(
+                success=False,
+                strict=False,
+                errors=[float(e) for e in score.horizontal],
+                rmse=trajectory_rmse(sim.hand, true),
+                flagged=True,
+                verdict="error",
+                crashed=True,
+                seconds=time.perf_counter() - start,
+            )
+        out[mode] = result
+    return out
+
+
+def run_suite(noise: str, n: int, workers: int = WORKERS) -> list[dict[str, Any]]:
+    """``n`` random takes at ``noise``, seeds 0..n-1 (the same takes for every mode)."""
+    jobs = [(seed, noise) for seed in range(n)]
+    if workers <= 1:
+        return [run_take(job) for job in jobs]
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        return list(pool.imap(run_take, jobs, chunksize=1))
+
+
+def summarise(rows: list[dict[str, Any]], mode: str) -> dict[str, float]:
+    """The suite's numbers for one mode."""
+    results: list[ModeResult] = [row[mode] for row in rows]
+    errors = np.concatenate([r.errors for r in results]) if results else np.zeros(0)
+    failing = [r for r in results if not r.success]
+    passing = [r for r in results if r.success]
+    return {
+        "takes": len(results),
+        "success": float(np.mean([r.success for r in results])),
+        "strict": float(np.mean([r.strict for r in results])),
+        "median_mm": float(np.median(errors) * 1000),
+        "p95_mm": float(np.percentile(errors, 95) * 1000),
+        "rmse_mm": float(np.median([r.rmse for r in results]) * 1000),
+        "failing": len(failing),
+        "flag_failing": float(np.mean([r.flagged for r in failing])) if failing else float("nan"),
+        "flag_passing": float(np.mean([r.flagged for r in passing])) if passing else float("nan"),
+        "crashed": sum(r.crashed for r in results),
+        "seconds": float(np.mean([r.seconds for r in results])),
+    }
+
+
+def _pct(value: float) -> str:
+    return "—" if np.isnan(value) else f"{100 * value:.1f} %"
+
+
+def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
+    """The side-by-side table: one column per (noise, mode)."""
+    out = Table(title="Monte Carlo suite (random takes)")
+    out.add_column("metric")
+    keys = list(summaries)
+    for noise, mode in keys:
+        out.add_column(f"{noise} noise\n{mode}", justify="right")
+    rows = [
+        ("takes", lambda s: f"{s['takes']:.0f}"),
+        ("success (all events < 30 mm horiz.)", lambda s: _pct(s["success"])),
+        ("strict success (all < 10 mm 3-D)", lambda s: _pct(s["strict"])),
+        ("median event error", lambda s: f"{s['median_mm']:.1f} mm"),
+        ("95th percentile event error", lambda s: f"{s['p95_mm']:.1f} mm"),
+        ("trajectory RMSE (median)", lambda s: f"{s['rmse_mm']:.1f} mm"),
+        ("failing takes flagged", lambda s: f"{_pct(s['flag_failing'])} of {s['failing']:.0f}"),
+        ("succeeding takes flagged", lambda s: _pct(s["flag_passing"])),
+        ("errors raised", lambda s: f"{s['crashed']:.0f}"),
+        ("time per take", lambda s: f"{s['seconds']:.2f} s"),
+    ]
+    for name, fmt in rows:
+        out.add_row(name, *[fmt(summaries[key]) for key in keys])
+    return out
+
+
+def run(quick: bool) -> None:
+    """Print the side-by-side table (``quick``: a few takes per noise level)."""
+    n = QUICK_TAKES if quick else TAKES
+    console = Console()
+    summaries: dict[tuple[str, str], dict[str, float]] = {}
+    for noise in NOISES:
+        rows = run_suite(noise, n)
+        for mode in MODES:
+            summaries[(noise, mode)] = summarise(rows, mode)
+        worst = [
+            (row["seed"], row["duration"], row["moves"])
+            for row in rows
+            if not row["robust"].success
+        ]
+        if worst:
+            console.print(f"[dim]{noise} noise: robust fails on seeds {worst}[/dim]")
+    console.print(table(summaries))
