@@ -62,6 +62,8 @@ class IkConfig:
     orientation_tolerance: float = 0.0087  # rad (0.5°), accepted orientation error
     max_step: float = 0.3  # rad, largest joint change per iteration
     joint_margin: float = 0.03  # rad, IK solutions stay this far inside the position limits
+    max_waypoint_step: float = 0.25  # rad, a larger joint change between two waypoints is
+    #                                  walked along the Cartesian line in pieces
 
     def __post_init__(self) -> None:
         _positive("ik.max_iterations", self.max_iterations)
@@ -72,6 +74,7 @@ class IkConfig:
         _positive("ik.orientation_tolerance", self.orientation_tolerance)
         _positive("ik.max_step", self.max_step)
         _non_negative("ik.joint_margin", self.joint_margin)
+        _positive("ik.max_waypoint_step", self.max_waypoint_step)
 
 
 @dataclass(frozen=True, kw_only=True)

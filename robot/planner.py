@@ -25,8 +25,8 @@ import numpy as np
 from pipeline.types import FloatArray
 from robot.config_robot import RobotConfig
 from robot.errors import SafetyError, SafetyReason
-from robot.kinematics import SawyerKinematics, tool_down, tool_yaw
-from robot.program import Program
+from robot.kinematics import IkSolution, SawyerKinematics, tool_down, tool_yaw
+from robot.program import Program, Waypoint
 from robot.safety import check_trajectory
 from robot.timing import JointLimits, JointWaypoint, time_path
 from robot.trajectory import PoiMark, RobotTrajectory
@@ -34,12 +34,19 @@ from robot.trajectory import PoiMark, RobotTrajectory
 
 @dataclass(frozen=True)
 class Reach:
-    """IK result of one program waypoint."""
+    """IK result of one program waypoint.
+
+    ``lead_in``: joints of Cartesian points inserted on the straight line from the
+    previous waypoint, because the arm would otherwise change by more than
+    ``ik.max_waypoint_step`` in one segment (and a joint-space segment that long strays
+    from the line).
+    """
 
     label: str
     q: FloatArray  # (7,) rad
     position_error: float  # m
     orientation_error: float  # rad
+    lead_in: tuple[FloatArray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -151,24 +158,66 @@ def transfer_points(
     return kept
 
 
+MAX_LEAD_IN = 20  # pieces a segment is split into at most
+
+
+def walk(
+    kinematics: SawyerKinematics,
+    start: tuple[FloatArray, FloatArray, float],
+    target: tuple[FloatArray, float],
+    *,
+    label: str,
+    preferred: FloatArray | None,
+    max_step: float,
+) -> tuple[IkSolution, list[FloatArray]]:
+    """IK of ``target`` (position, yaw) from ``start`` (joints, position, yaw).
+
+    If the solution is more than ``max_step`` rad from the start on some joint, the
+    straight Cartesian line is walked in pieces instead (each seeded by the one before),
+    so the arm follows the line continuously; returns the target's solution and the
+    joints of the points in between.
+    """
+    q0, p0, yaw0 = start
+    p1, yaw1 = target
+    solution = kinematics.inverse(p1, tool_down(yaw1), q0, label=label, preferred=preferred)
+    jump = float(np.max(np.abs(solution.q - q0)))
+    if jump <= max_step:
+        return solution, []
+    pieces = min(MAX_LEAD_IN, math.ceil(jump / max_step))
+    lead_in: list[FloatArray] = []
+    q = q0
+    for k in range(1, pieces):
+        share = k / pieces
+        point = p0 + share * (p1 - p0)
+        yaw = yaw0 + share * (yaw1 - yaw0)
+        q = kinematics.inverse(
+            point, tool_down(yaw), q, label=f"{label} (lead-in {k})", preferred=preferred
+        ).q
+        lead_in.append(q)
+    solution = kinematics.inverse(p1, tool_down(yaw1), q, label=label, preferred=preferred)
+    return solution, lead_in
+
+
 def _solve_transfer(
     points: list[FloatArray],
     yaws: tuple[float, float],
     kinematics: SawyerKinematics,
-    seed: FloatArray,
+    start: tuple[FloatArray, FloatArray, float],
     name: str,
     preferred: FloatArray,
+    max_step: float,
 ) -> list[FloatArray]:
     out: list[FloatArray] = []
-    q = seed
+    q, position, yaw = start
     for k, point in enumerate(points):
         share = (k + 1) / (len(points) + 1)
-        yaw = yaws[0] + share * (yaws[1] - yaws[0])
-        solution = kinematics.inverse(
-            point, tool_down(yaw), q, label=f"{name}: via {k + 1}", preferred=preferred
-        )
-        q = solution.q
-        out.append(q)
+        target_yaw = yaws[0] + share * (yaws[1] - yaws[0])
+        solution, lead_in = walk(
+            kinematics, (q, position, yaw), (point, target_yaw),
+            label=f"{name}: via {k + 1}", preferred=preferred, max_step=max_step,
+        )  # fmt: skip
+        q, position, yaw = solution.q, point, target_yaw
+        out += [*lead_in, q]
     return out
 
 
@@ -177,13 +226,17 @@ def solve_waypoints(
     kinematics: SawyerKinematics,
     seed: FloatArray,
     preferred: FloatArray | None = None,
+    max_step: float = math.inf,
 ) -> tuple[Reach, ...]:
     """IK of every waypoint in order, each seeded by the previous solution.
 
-    ``preferred`` (the rest pose) is the posture the redundancy is pulled towards.
+    ``preferred`` (the rest pose) is the posture the redundancy is pulled towards; a
+    joint change beyond ``max_step`` between two waypoints is walked in Cartesian
+    pieces (:func:`walk`).
     """
     out: list[Reach] = []
     q = np.asarray(seed, dtype=np.float64)
+    previous: Waypoint | None = None
     for i, wp in enumerate(program.waypoints):
         if wp.kind == "retreat" and i >= 2 and program.waypoints[i - 2].kind == "approach":
             # The retreat is the approach pose again: the same joints, straight back up.
@@ -192,11 +245,23 @@ def solve_waypoints(
                 before = out[i - 2]
                 q = before.q
                 out.append(Reach(wp.label, q, before.position_error, before.orientation_error))
+                previous = wp
                 continue
-        rotation = tool_down(wp.yaw)
-        solution = kinematics.inverse(wp.position, rotation, q, label=wp.label, preferred=preferred)
+        if previous is None:
+            solution = kinematics.inverse(
+                wp.position, tool_down(wp.yaw), q, label=wp.label, preferred=preferred
+            )
+            lead_in: list[FloatArray] = []
+        else:
+            solution, lead_in = walk(
+                kinematics, (q, previous.position, previous.yaw), (wp.position, wp.yaw),
+                label=wp.label, preferred=preferred, max_step=max_step,
+            )  # fmt: skip
         q = solution.q
-        out.append(Reach(wp.label, q, solution.position_error, solution.orientation_error))
+        out.append(
+            Reach(wp.label, q, solution.position_error, solution.orientation_error, tuple(lead_in))
+        )
+        previous = wp
     return tuple(out)
 
 
@@ -230,18 +295,21 @@ def plan_program(
     current = np.asarray(current_q, dtype=np.float64)
     check_waypoints(program, config)
     rest = np.asarray(config.rest_pose, dtype=np.float64)
-    reach = solve_waypoints(program, kinematics, current, rest)
+    max_step = config.ik.max_waypoint_step
+    reach = solve_waypoints(program, kinematics, current, rest, max_step)
     pc = config.program
     first, last = program.waypoints[0], program.waypoints[-1]
     start_tip, start_rot = kinematics.forward(current)
     rest_tip, rest_rot = kinematics.forward(rest)
     to_start = _solve_transfer(
         transfer_points(start_tip, first.position, pc.transfer_height, pc.max_via_spacing),
-        (tool_yaw(start_rot), first.yaw), kinematics, current, "move to start", rest,
+        (tool_yaw(start_rot), first.yaw), kinematics, (current, start_tip, tool_yaw(start_rot)),
+        "move to start", rest, max_step,
     )  # fmt: skip
     to_rest = _solve_transfer(
         transfer_points(last.position, rest_tip, pc.transfer_height, pc.max_via_spacing),
-        (last.yaw, tool_yaw(rest_rot)), kinematics, reach[-1].q, "retreat to rest", rest,
+        (last.yaw, tool_yaw(rest_rot)), kinematics, (reach[-1].q, last.position, last.yaw),
+        "retreat to rest", rest, max_step,
     )  # fmt: skip
     slow = tc.start_speed
     joint_wps: list[JointWaypoint] = [
@@ -258,6 +326,10 @@ def plan_program(
             direction = "next"  # vertical descent: velocity along it (straight segment)
         elif i + 1 < n_program and wp.kind == "retreat":
             direction = "previous"
+        joint_wps += [
+            JointWaypoint(q=q, label=f"{wp.label} (lead-in {k + 1})", speed=slow if i == 0 else 1.0)
+            for k, q in enumerate(r.lead_in)
+        ]
         joint_wps.append(
             JointWaypoint(
                 q=r.q,
