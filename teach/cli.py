@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "reprocess": "teach.commands.reprocess",
     "takes": "teach.commands.takes",
     "calibrate": "teach.commands.calibrate",
+    "report": "teach.commands.report",
 }
 
 

@@ -12,4 +12,5 @@ SECTIONS: dict[str, str] = {
     "robot": "teach.bench.robot",
     "drivers": "teach.bench.drivers",
     "session": "teach.bench.session",
+    "montecarlo": "teach.bench.montecarlo",
 }
