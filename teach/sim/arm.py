@@ -16,7 +16,7 @@ IMU stream starts with that pose.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -37,12 +37,13 @@ class ArmModel:
     calibration_hold: float = 3.0  # s, still in the calibration pose
     transition: float = 2.0  # s, from the calibration pose to the take's first posture
     pose_error: float = math.radians(1.5)  # rad rms per axis, segment vs. the nominal pose
-    heading_error: float = math.radians(2.0)  # rad rms, body facing vs. the configured one
+    heading_error: float = math.radians(3.0)  # rad rms, body facing vs. the configured one
+    shoulder_error: float = 0.02  # m rms per horizontal axis, where the operator really stands
 
     @staticmethod
     def exact() -> ArmModel:
         """An operator who holds the calibration pose and faces the robot exactly."""
-        return ArmModel(pose_error=0.0, heading_error=0.0)
+        return ArmModel(pose_error=0.0, heading_error=0.0, shoulder_error=0.0)
 
 
 @dataclass(frozen=True)
@@ -67,12 +68,13 @@ class ArmMotion:
     heading: float
     calibration_start: float
     take_start: int
+    shoulder: FloatArray = field(default_factory=lambda: SHOULDER.copy())  # true, base frame
 
     def body_to_base(self, p: FloatArray) -> FloatArray:
         """Points (..., 3) from the body frame to the base frame."""
         c, s = math.cos(self.heading), math.sin(self.heading)
         rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        return np.asarray(p) @ rz.T + SHOULDER
+        return np.asarray(p) @ rz.T + self.shoulder
 
 
 def _unit(v: FloatArray) -> FloatArray:
@@ -146,9 +148,12 @@ def simulate_arm(
     """The arm's motion for ``demo``, preceded by the calibration pose and a transition."""
     rate = 1.0 / float(demo.t[1] - demo.t[0])
     heading = params.world2base.yaw + rng.normal(0.0, model.heading_error)
+    # The operator stands where the cell expects, give or take: the estimate assumes the
+    # configured shoulder (SHOULDER), the body's true shoulder is off by a few centimetres.
+    shoulder = SHOULDER + np.array([*rng.normal(0.0, model.shoulder_error, 2), 0.0])
     c, s = math.cos(-heading), math.sin(-heading)
     to_body = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    tip_body = (demo.tip - SHOULDER) @ to_body.T
+    tip_body = (demo.tip - shoulder) @ to_body.T
     take_rot, _, _ = reach_postures(tip_body, params, model)
 
     n_hold = round(model.calibration_hold * rate)
@@ -176,6 +181,7 @@ def simulate_arm(
         heading=heading,
         calibration_start=float(t[0]),
         take_start=n_prefix,
+        shoulder=shoulder,
     )
     return ArmMotion(
         t=t,
@@ -186,4 +192,5 @@ def simulate_arm(
         heading=heading,
         calibration_start=float(t[0]),
         take_start=n_prefix,
+        shoulder=shoulder,
     )

@@ -37,6 +37,7 @@ class NoiseModel:
     camera_rate: float = 10.0  # Hz
     camera_bias: float = 0.005  # m rms per horizontal axis, per resting place
     camera_bias_z: float = 0.003  # m rms, vertical
+    camera_max_error: float = 0.0188  # m, the paper's worst object position error
     camera_jitter: float = (
         0.0003  # m rms per axis (static marker, static camera: sub-pixel corners)
     )
@@ -63,6 +64,7 @@ class NoiseModel:
             imu_jitter=2 * base.imu_jitter,
             camera_bias=2 * base.camera_bias,
             camera_bias_z=2 * base.camera_bias_z,
+            camera_max_error=2 * base.camera_max_error,
             camera_jitter=2 * base.camera_jitter,
             camera_miss=min(0.5, 2 * base.camera_miss),
             carried_seen=base.carried_seen,
@@ -149,6 +151,9 @@ def camera_observations(
                 rng.normal(0, noise.camera_bias_z, segment.max() + 1),
             ]
         )[segment]
+        # The paper measured 0.1–18.8 mm: a pose bias beyond its worst case is not drawn.
+        norm = np.linalg.norm(bias, axis=1, keepdims=True)
+        bias *= np.minimum(1.0, noise.camera_max_error / np.maximum(norm, 1e-12))
         horizontal = np.linalg.norm(tip[:, :2] - position[:, :2], axis=1)
         occluded = (
             (horizontal < noise.occlusion_radius) & (tip[:, 2] > position[:, 2] - 0.01) & ~held
