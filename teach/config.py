@@ -22,6 +22,7 @@ from drivers.trigger.config_trigger import TriggerConfig
 from pipeline.inertial import InertialParams
 from pipeline.params import PipelineParams
 from robot.config_robot import RobotConfig
+from teach.config_session import SessionConfig
 from teach.errors import ConfigError
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "config" / "default.toml"
@@ -34,6 +35,7 @@ SECTIONS: dict[str, type] = {
     "inertial": InertialParams,
     "trigger": TriggerConfig,
     "camera": CameraConfig,
+    "session": SessionConfig,
 }
 
 T = TypeVar("T")

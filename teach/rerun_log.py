@@ -33,6 +33,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.types import FloatArray, HandTrajectory, ObjectObservations, TriggerSignal
+from teach import camera_raw
 from teach import take as take_io
 from teach.errors import TakeError
 
@@ -307,6 +308,39 @@ def log_camera_frame(
     )
 
 
+def log_camera_record(rec: rr.RecordingStream, record: camera_raw.CameraRecord) -> None:
+    """The kept frames (JPEG as recorded) and every frame's marker outlines, on take time.
+
+    ``camera/image`` holds the JPEG files of ``raw/camera/`` unchanged (rerun decodes them);
+    ``camera/detections`` the outlines with their ids at every frame, empty at a frame
+    without markers, so an outline never outlives its frame.
+    """
+    for t, path in zip(record.image_t.tolist(), record.image_files, strict=True):
+        rec.set_time(TAKE_TIME, duration=t)
+        rec.log(CAMERA_IMAGE, rr.EncodedImage(contents=path.read_bytes(), media_type="image/jpeg"))
+    frames = np.union1d(record.frame_t, record.det_t)
+    order = np.argsort(record.det_t, kind="stable")
+    det_t = record.det_t[order]
+    starts = np.searchsorted(det_t, frames, side="left")
+    ends = np.searchsorted(det_t, frames, side="right")
+    for t, a, b in zip(frames.tolist(), starts.tolist(), ends.tolist(), strict=True):
+        rows = order[a:b]
+        corners = record.det_corners[rows]
+        strips = [np.vstack([c, c[:1]]) for c in corners]
+        rec.set_time(TAKE_TIME, duration=t)
+        rec.log(
+            CAMERA_DETECTIONS,
+            rr.LineStrips2D(
+                strips,
+                labels=[str(int(i)) for i in record.det_ids[rows]],
+                colors=[(255, 60, 60)],
+                radii=[1.5],
+                show_labels=True,
+            ),
+        )
+    rec.reset_time()
+
+
 def log_session_event(rec: rr.RecordingStream, t: float, text: str, level: str = "INFO") -> None:
     """A session state change or message, on the take timeline."""
     rec.set_time(TAKE_TIME, duration=t)
@@ -437,6 +471,10 @@ def log_take_folder(
             rec, ROBOT_EXECUTED, executed["t"], executed["tool_p"], q=executed.get("q")
         )
         logged.append("executed")
+    camera = camera_raw.read_camera_record(folder)
+    if camera is not None:
+        log_camera_record(rec, camera)
+        logged.append(camera_raw.CAMERA_DIR)
     imu_path = folder / "raw" / "imu.csv"
     if imu_path.is_file():
         for segment, series in read_imu_csv(imu_path).items():

@@ -11,7 +11,8 @@
   detection and pose give ``objects.csv``.
 
 ``python -m teach.sim.twin_take DIR --task 3 --seed 0`` writes such a take folder (with
-``truth.json`` for ``teach score``, and ``raw/`` holding the Xbus stream and CAN log).
+``truth.json`` for ``teach score``, and ``raw/`` holding the Xbus stream with its clock
+``imu.json``, the CAN log, and the camera record of :mod:`teach.camera_raw`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +42,7 @@ from drivers.trigger.config_trigger import TriggerConfig
 from drivers.trigger.twin import CanToolTwin, switch_samples
 from pipeline.inertial import SEGMENTS, InertialParams, SegmentSignals, estimate
 from pipeline.types import HandTrajectory, ObjectObservations, TriggerSignal
+from teach.camera_raw import CameraRecorder
 from teach.config import load_config
 from teach.sim.arm import ArmModel, ArmMotion, simulate_arm
 from teach.sim.imu_model import ImuErrorModel, mtw_signals
@@ -91,6 +94,14 @@ def record_imu(
         config, mtws=mtws, data_rate=RATE, realtime=False, loss=loss, seed=seed, raw_path=raw_path
     )
     device.twin.start_ticks = START_TICKS
+    if raw_path is not None:
+        # The raw stream's clock: take time = SampleTimeFine / 10 kHz - take_t0_device_s.
+        clock = {
+            "take_t0_device_s": START_TICKS / 10_000 - float(motion.t[0]),
+            "calibration_start": float(motion.calibration_start),
+            "segments": {s: f"{signals[s].device_id:08X}" for s in SEGMENTS},
+        }
+        raw_path.with_suffix(".json").write_text(json.dumps(clock, indent=2) + "\n")
     with device:
         samples = list(device.samples(idle_timeout=1.0))
         stats = device.stats()
@@ -135,8 +146,12 @@ def record_camera(
     camera_config: CameraConfig,
     rate: float,
     seed: int,
+    recorder: CameraRecorder | None = None,
 ) -> tuple[ObjectObservations, int, float]:
-    """Camera twin -> ArUco tracker -> objects.csv rows; also the median centre error."""
+    """Camera twin -> ArUco tracker -> objects.csv rows; also the median centre error.
+
+    ``recorder`` keeps a subsample of the frames and every frame's detections in ``raw/``.
+    """
     rng = np.random.default_rng(seed)
     intrinsics = (
         load_intrinsics(camera_config.intrinsics)
@@ -155,6 +170,9 @@ def record_camera(
     with CameraTwin(renderer, cubes, tool=tool, rate=rate, start=0.0, end=demo.duration) as camera:
         for frame in camera.frames():
             tracker.process(frame)
+            if recorder is not None:
+                found = tracker.detections[-1][1]
+                recorder.add(frame.t, frame.image, [(d.marker_id, d.corners) for d in found])
     objects = tracker.observations()
     truth = {c.marker_id: c for c in cubes}
     errors = [
@@ -192,9 +210,10 @@ def run_twin_take(
         errors=errors or ImuErrorModel(), loss=radio_loss, seed=seed, raw_path=raw / "imu.xbus",
     )  # fmt: skip
     trigger, can_frames = record_trigger(demo, config.section("trigger"), raw / "trigger.asc", seed)
-    objects, frames, camera_error = record_camera(
-        demo, wrist, camera_config, camera_rate or camera_config.rate, seed
-    )
+    with CameraRecorder(folder, config.section("session").camera_record) as recorder:
+        objects, frames, camera_error = record_camera(
+            demo, wrist, camera_config, camera_rate or camera_config.rate, seed, recorder
+        )
     true_tip = np.column_stack([np.interp(hand.t, demo.t, demo.tip[:, k]) for k in range(3)])
     imu_error = float(np.mean(np.linalg.norm(hand.p - true_tip, axis=1)))
     meta: dict[str, Any] = {"task": task, "seed": seed, "noise": "twins"}

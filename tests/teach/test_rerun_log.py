@@ -8,10 +8,15 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from teach import rerun_log
+from drivers.camera.aruco import CubeMarkerDetector
+from drivers.camera.intrinsics import Intrinsics
+from drivers.camera.twin import TableRenderer
+from teach import camera_raw, rerun_log
 from teach import take as take_io
 from teach.cli import main
 from teach.commands.view import recording_path, viewer_command
+from teach.config import load_config
+from teach.config_session import CameraRecordConfig
 from teach.errors import TakeError
 from teach.sim.takes import simulate_table_task, write_take
 
@@ -32,7 +37,7 @@ def column(path: Path, entity: str, name: str) -> list[object]:
         if chunk.entity_path == entity:
             batch = chunk.to_record_batch()
             for field in batch.schema.names:
-                if field.endswith(name):
+                if field.endswith(":" + name):
                     values.extend(batch.column(field).to_pylist())
     return values
 
@@ -47,6 +52,33 @@ def write_imu_csv(folder: Path, n: int) -> None:
     (folder / "raw" / "imu.csv").write_text("\n".join(lines) + "\n")
 
 
+CAMERA_FRAMES = 12  # at 6 frames/s: 2 s of camera, kept at 2 frames/s = 4 JPEGs
+
+
+def write_camera_record(folder: Path) -> list[list[int]]:
+    """Rendered frames of two cubes (one leaves the view) through real ArUco detection.
+
+    Returns the marker ids detected in each frame.
+    """
+    camera = load_config().section("camera")
+    intrinsics = Intrinsics.sawyer_hand_camera()
+    renderer = TableRenderer(intrinsics, camera.camera2base, camera.aruco, seed=3)
+    detector = CubeMarkerDetector(camera.aruco, intrinsics)
+    seen = []
+    config = CameraRecordConfig(image_rate=2.0, jpeg_quality=80)
+    with camera_raw.CameraRecorder(folder, config) as recorder:
+        for k in range(CAMERA_FRAMES):
+            t = k / 6.0
+            cubes = [(7, np.array([0.60, -0.05, 0.015]), 0.3)]
+            if k < CAMERA_FRAMES // 2:  # cube 3 is carried out of the view halfway
+                cubes.append((3, np.array([0.70, 0.08, 0.015]), -0.5))
+            image = renderer.render(cubes)
+            found = detector.detect(image)
+            seen.append(sorted(d.marker_id for d in found))
+            recorder.add(t, image, [(d.marker_id, d.corners) for d in found])
+    return seen
+
+
 @pytest.fixture(scope="module")
 def take(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A simulated Table I task 1, corrected and planned, with IMU series."""
@@ -55,6 +87,7 @@ def take(tmp_path_factory: pytest.TempPathFactory) -> Path:
     assert main(["correct", str(folder)]) == 0
     assert main(["plan", str(folder)]) == 0
     write_imu_csv(folder, 50)
+    write_camera_record(folder)
     return folder
 
 
@@ -99,6 +132,24 @@ def test_the_recording_holds_every_entity_path_of_the_take(take: Path, recording
     for k in range(n_hand_pois):
         assert rows[f"/{rerun_log.POIS_HAND}/{k}"] == 2
     assert rows[f"/{rerun_log.IMU}/hand/acc"] == 50 + 1
+
+
+def test_camera_images_and_marker_outlines_are_on_take_time(take: Path, recording: Path) -> None:
+    record = camera_raw.read_camera_record(take)
+    assert record is not None
+    assert record.frame_t.size == CAMERA_FRAMES
+    assert len(record.image_files) == 4  # 2 s at 2 frames/s
+    assert sum(p.stat().st_size for p in record.image_files) < 4 * 60_000
+    rows = rows_by_entity(recording)
+    assert rows.get("/" + rerun_log.CAMERA_IMAGE, 0) == 4
+    # One row of outlines per frame: both cubes first, only cube 7 after cube 3 left.
+    assert rows.get("/" + rerun_log.CAMERA_DETECTIONS, 0) == CAMERA_FRAMES
+    labels = column(recording, "/" + rerun_log.CAMERA_DETECTIONS, "labels")
+    first, last = labels[0], labels[-1]
+    assert isinstance(first, list) and sorted(first) == ["3", "7"]
+    assert last == ["7"]
+    blob = column(recording, "/" + rerun_log.CAMERA_IMAGE, "blob")[0]
+    assert isinstance(blob, list) and bytes(blob[0])[:2] == b"\xff\xd8"  # JPEG as recorded
 
 
 def test_the_trigger_series_holds_every_change_of_the_file(take: Path, recording: Path) -> None:

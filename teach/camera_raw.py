@@ -1,0 +1,137 @@
+"""The camera's raw record in a take: a subsample of the frames and every frame's detections.
+
+=========================  ===============================================  ==============
+file                       content                                          rows
+=========================  ===============================================  ==============
+``raw/camera/index.csv``   ``t,file``: every frame's time; ``file`` the     one per frame
+                           JPEG kept of it (relative to ``raw/camera/``),
+                           empty when the frame was not kept
+``raw/camera/NNNNNN.jpg``  the kept frames (8-bit gray, JPEG)               ``image_rate``
+``raw/detections.csv``     ``t,id,u0,v0,u1,v1,u2,v2,u3,v3``: marker corners one per marker
+                           in pixels (top-left, top-right, bottom-right,    per frame
+                           bottom-left; OpenCV's pixel centres)
+=========================  ===============================================  ==============
+
+Times are seconds of take time. Frames are kept at ``image_rate`` (the first frame of each
+``1 / image_rate`` interval), so a take folder stays small (about 30 kB per frame at JPEG
+quality 80); detections are kept for every frame. Both files are appended and flushed like
+the other raw streams (:class:`teach.session.RawWriter`), so a killed recorder keeps them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from teach.config_session import CameraRecordConfig
+from teach.errors import TakeError
+from teach.session import RawWriter, read_raw_csv
+
+CAMERA_DIR = "raw/camera"
+INDEX_FILE = "raw/camera/index.csv"
+DETECTIONS_FILE = "raw/detections.csv"
+INDEX_COLUMNS = ("t", "file")
+DETECTION_COLUMNS = ("t", "id", "u0", "v0", "u1", "v1", "u2", "v2", "u3", "v3")
+
+
+class CameraRecorder:
+    """Appends frames and detections to a take's ``raw/`` (see the module docstring)."""
+
+    def __init__(self, folder: Path, config: CameraRecordConfig | None = None) -> None:
+        self.config = config or CameraRecordConfig()
+        self.folder = folder
+        (folder / CAMERA_DIR).mkdir(parents=True, exist_ok=True)
+        self._index = RawWriter(folder / INDEX_FILE, INDEX_COLUMNS)
+        self._detections = RawWriter(folder / DETECTIONS_FILE, DETECTION_COLUMNS)
+        self._last_slot: int | None = None
+        self.frames = 0
+        self.kept = 0
+
+    def add(
+        self,
+        t: float,
+        image: NDArray[np.uint8],
+        detections: Sequence[tuple[int, NDArray[np.float64]]],
+    ) -> None:
+        """One frame at take time ``t`` and its markers as ``(id, (4, 2) corners px)``."""
+        self.frames += 1
+        name = ""
+        rate = self.config.image_rate
+        slot = math.floor(t * rate) if rate > 0 else None
+        if slot is not None and slot != self._last_slot:
+            self._last_slot = slot
+            name = f"{self.frames - 1:06d}.jpg"
+            ok, data = cv2.imencode(
+                ".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, self.config.jpeg_quality]
+            )
+            if not ok:
+                raise TakeError(self.folder / CAMERA_DIR / name, "JPEG encoding failed")
+            (self.folder / CAMERA_DIR / name).write_bytes(data.tobytes())
+            self.kept += 1
+        self._index.write((f"{t:.4f}", name))
+        for marker_id, corners in detections:
+            uv = np.asarray(corners, dtype=np.float64).reshape(4, 2)
+            self._detections.write((f"{t:.4f}", int(marker_id), *(f"{v:.2f}" for v in uv.ravel())))
+
+    def close(self) -> None:
+        """Flush and close both files."""
+        self._index.close()
+        self._detections.close()
+
+    def __enter__(self) -> CameraRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class CameraRecord:
+    """A take's camera record.
+
+    ``frame_t`` (F,) s: every frame; ``image_t`` (K,) s and ``image_files`` (K,): the kept
+    JPEGs; ``det_t`` (D,) s, ``det_ids`` (D,), ``det_corners`` (D, 4, 2) px.
+    """
+
+    frame_t: NDArray[np.float64]
+    image_t: NDArray[np.float64]
+    image_files: tuple[Path, ...]
+    det_t: NDArray[np.float64]
+    det_ids: NDArray[np.int64]
+    det_corners: NDArray[np.float64]
+
+
+def read_camera_record(folder: Path) -> CameraRecord | None:
+    """``raw/camera/index.csv`` and ``raw/detections.csv``; None if the take has neither."""
+    index_path = folder / INDEX_FILE
+    det_path = folder / DETECTIONS_FILE
+    if not index_path.is_file() and not det_path.is_file():
+        return None
+    rows = read_raw_csv(index_path, INDEX_COLUMNS) if index_path.is_file() else []
+    try:
+        frame_t = np.array([float(r[0]) for r in rows], dtype=np.float64)
+    except ValueError as err:
+        raise TakeError(index_path, f"not a number: {err}") from None
+    kept = [(float(r[0]), folder / CAMERA_DIR / r[1]) for r in rows if r[1]]
+    for _, path in kept:
+        if not path.is_file():
+            raise TakeError(path, "listed in raw/camera/index.csv but missing")
+    det_rows = read_raw_csv(det_path, DETECTION_COLUMNS) if det_path.is_file() else []
+    try:
+        table = np.array(det_rows, dtype=np.float64).reshape(-1, len(DETECTION_COLUMNS))
+    except ValueError as err:
+        raise TakeError(det_path, f"not a number: {err}") from None
+    return CameraRecord(
+        frame_t=frame_t,
+        image_t=np.array([t for t, _ in kept], dtype=np.float64),
+        image_files=tuple(path for _, path in kept),
+        det_t=table[:, 0],
+        det_ids=table[:, 1].astype(np.int64),
+        det_corners=table[:, 2:].reshape(-1, 4, 2),
+    )
