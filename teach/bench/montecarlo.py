@@ -162,7 +162,7 @@ def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
 def run(quick: bool) -> None:
     """Print the side-by-side table (``quick``: a few takes per noise level)."""
     n = QUICK_TAKES if quick else TAKES
-    console = Console()
+    console = Console(width=120)
     summaries: dict[tuple[str, str], dict[str, float]] = {}
     for noise in NOISES:
         rows = run_suite(noise, n)

@@ -138,3 +138,139 @@ def random_take(seed: int, noise: NoiseModel) -> tuple[TakeSpec, SimulatedTake]:
     meta = {"seed": seed, "spec": spec.__dict__ | {"move_counts": list(spec.move_counts)}}
     sim = simulate(plan, seed, noise, idle_between=idle, meta=meta)
     return spec, sim
+
+
+# --- One take per weak point of the paper's method (issue 7) -------------------------
+
+
+def _plan(cubes: dict[int, list[float]], moves: list[tuple[int, list[float]]]) -> TaskPlan:
+    return TaskPlan(
+        cubes={k: np.array(v, dtype=np.float64) for k, v in cubes.items()},
+        moves=[Move(cube_id=k, target=np.array(v, dtype=np.float64)) for k, v in moves],
+        extra_pauses=0,
+    )
+
+
+WEAK_POINTS: dict[int, str] = {
+    1: "elimination re-standardised on the remaining POIs eliminates true POIs in a cascade",
+    2: "time-only assignment swaps picks and places of different cubes",
+    3: "a cube put back near an earlier spot, or moved 3+ times, collapses into one POI",
+    4: "z-scored time: ε below a camera frame in short takes, time compressed in long ones",
+    5: "registration started at identity loses lock when the hand is ≥ 10 cm off",
+    6: "a full 3-D rotation fitted to coplanar pairs tilts the trajectory",
+    7: "unpaired events get only the global correction",
+}
+
+
+def trim(sim: SimulatedTake, t0: float, t1: float) -> SimulatedTake:
+    """The part ``[t0, t1]`` of a take, times shifted to start at 0 (a shorter recording)."""
+    from dataclasses import replace
+
+    from pipeline.types import HandTrajectory, ObjectObservations, TriggerSignal
+    from teach.sim.operator import Event
+
+    demo = sim.demo
+    keep = (demo.t >= t0) & (demo.t <= t1)
+    cam = (sim.objects.t >= t0) & (sim.objects.t <= t1)
+    before = sim.trigger.t < t0
+    pressed0 = bool(sim.trigger.pressed[before][-1]) if np.any(before) else False
+    inside = (sim.trigger.t >= t0) & (sim.trigger.t <= t1)
+    trig_t = np.concatenate([[0.0], sim.trigger.t[inside] - t0])
+    trig_p = np.concatenate([[pressed0], sim.trigger.pressed[inside]])
+    new_demo = replace(
+        demo,
+        t=demo.t[keep] - t0,
+        tip=demo.tip[keep],
+        cube_tracks={k: v[keep] for k, v in demo.cube_tracks.items()},
+        held={k: v[keep] for k, v in demo.held.items()},
+        trigger_t=trig_t,
+        trigger_pressed=trig_p,
+        events=[Event(e.t - t0, e.kind, e.cube_id, e.position) for e in demo.events
+                if t0 <= e.t <= t1],
+        pauses=[(max(s, t0) - t0, min(e, t1) - t0, k) for s, e, k in demo.pauses
+                if e > t0 and s < t1],
+    )  # fmt: skip
+    return replace(
+        sim,
+        demo=new_demo,
+        hand=HandTrajectory(t=sim.hand.t[keep] - t0, p=sim.hand.p[keep]),
+        objects=ObjectObservations(
+            t=sim.objects.t[cam] - t0, ids=sim.objects.ids[cam], p=sim.objects.p[cam]
+        ),
+        trigger=TriggerSignal(t=trig_t, pressed=trig_p),
+    )
+
+
+def weak_point_take(point: int, seed: int = 0) -> SimulatedTake:
+    """The situation of weak point ``point`` (1–7, :data:`WEAK_POINTS`), from ``seed``.
+
+    1 — five cubes, six moves at table level, no hesitation: after the rests go, only
+    table-level POIs are left. 2 — cube 5 put down 9 cm from cube 6, which is picked next,
+    with the hand and forearm hiding 12 cm around the tool. 3 — one cube moved four times
+    and put back 25 mm from its first spot. 4 — a short take (one move in about 12 s;
+    even seeds) and a 10-minute one (odd seeds). 5 — an IMU whose error puts the hand
+    12–15 cm from the cubes. 6 — Table I task 8 (pairs on the table plane). 7 — a
+    10-minute take with a cube moved twice, whose middle spot a test hides from the camera.
+    """
+    paper = NoiseModel.paper()
+    meta = {"weak_point": point, "seed": seed}
+    if point == 1:
+        plan = _plan(
+            {3: [0.50, -0.25, CUBE_Z], 8: [0.62, -0.05, CUBE_Z], 15: [0.75, 0.15, CUBE_Z],
+             21: [0.50, 0.25, CUBE_Z], 30: [0.80, -0.25, CUBE_Z]},
+            [(3, [0.58, -0.28, CUBE_Z]), (8, [0.70, -0.12, CUBE_Z]), (15, [0.82, 0.02, CUBE_Z]),
+             (21, [0.60, 0.30, CUBE_Z]), (30, [0.72, -0.32, CUBE_Z]), (3, [0.48, -0.12, CUBE_Z])],
+        )  # fmt: skip
+        return simulate(plan, seed, paper, meta=meta)
+    if point == 2:
+        # The hand and forearm hide more than the pinch: cubes within 12 cm of the tool
+        # are not seen. Cube 5 is put down 9 cm from cube 6, which is picked next.
+        hidden = NoiseModel(occlusion_radius=0.12)
+        plan = _plan(
+            {5: [0.55, -0.15, CUBE_Z], 6: [0.70, 0.05, CUBE_Z]},
+            [(5, [0.70, -0.04, CUBE_Z]), (6, [0.55, 0.20, CUBE_Z])],
+        )
+        return simulate(plan, seed, hidden, meta=meta)
+    if point == 3:
+        plan = _plan(
+            {9: [0.55, -0.10, CUBE_Z]},
+            [(9, [0.75, 0.10, CUBE_Z]), (9, [0.55, 0.25, CUBE_Z]), (9, [0.78, -0.22, CUBE_Z]),
+             (9, [0.575, -0.10, CUBE_Z])],
+        )  # fmt: skip
+        return simulate(plan, seed, paper, meta=meta)
+    if point == 4:
+        if seed % 2 == 0:
+            # Short: the recording starts 1 s before the reach and stops 1 s after the
+            # withdrawal — one move in about 12 s.
+            plan = _plan({4: [0.60, 0.05, CUBE_Z], 7: [0.70, -0.20, CUBE_Z]},
+                         [(4, [0.75, 0.20, CUBE_Z])])  # fmt: skip
+            full = simulate(plan, seed, paper, meta=meta)
+            rests = [(s, e) for s, e, kind in full.demo.pauses if kind == "rest"]
+            return trim(full, rests[0][1] - 1.0, rests[-1][0] + 1.0)
+        # Long: 10 minutes, four moves, the operator idling at rest in between.
+        plan = _plan(
+            {4: [0.60, 0.05, CUBE_Z], 7: [0.70, -0.20, CUBE_Z], 8: [0.50, 0.25, CUBE_Z]},
+            [(4, [0.75, 0.20, CUBE_Z]), (7, [0.52, -0.05, CUBE_Z]), (8, [0.80, 0.00, CUBE_Z]),
+             (4, [0.62, 0.10, CUBE_Z])],
+        )  # fmt: skip
+        return simulate(plan, seed, paper, idle_between=140.0, meta=meta)
+    if point == 5:
+        far = NoiseModel(imu_mean_error=(0.12, 0.15))
+        plan = _plan(
+            {11: [0.55, -0.20, CUBE_Z], 12: [0.75, 0.20, CUBE_Z], 13: [0.65, 0.00, CUBE_Z]},
+            [(11, [0.80, -0.15, CUBE_Z]), (12, [0.52, 0.22, CUBE_Z])],
+        )
+        return simulate(plan, seed, far, meta=meta)
+    if point == 6:
+        from teach.sim.takes import simulate_table_task
+
+        return simulate_table_task(8, seed)
+    if point == 7:
+        # Cube 1 goes A → B → C; a detection model hiding B is applied by the test.
+        plan = _plan(
+            {1: [0.55, -0.20, CUBE_Z], 2: [0.75, 0.20, CUBE_Z], 3: [0.50, 0.15, CUBE_Z]},
+            [(2, [0.60, 0.30, CUBE_Z]), (1, [0.78, -0.05, CUBE_Z]), (1, [0.62, -0.30, CUBE_Z]),
+             (3, [0.80, 0.25, CUBE_Z])],
+        )  # fmt: skip
+        return simulate(plan, seed, paper, idle_between=150.0, meta=meta)
+    raise ValueError(f"weak point must be 1–7, got {point}")
