@@ -24,7 +24,6 @@ import csv
 import json
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +32,10 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.types import FloatArray, HandTrajectory, ObjectObservations, TriggerSignal
-from teach import camera_raw
+from teach import camera_raw, imu_raw
 from teach import take as take_io
 from teach.errors import TakeError
+from teach.imu_raw import ImuSeries
 
 APPLICATION_ID = "teach"
 RECORDING_FILE = "recording.rrd"
@@ -259,20 +259,6 @@ def log_trigger(rec: rr.RecordingStream, trigger: TriggerSignal, end: float) -> 
 
 
 # ------------------------------------------------------------------------------ sensors
-@dataclass(frozen=True)
-class ImuSeries:
-    """One MTw's signals.
-
-    ``t`` (N,) s; ``acc`` (N, 3) m/s²; ``gyr`` (N, 3) rad/s; ``quat_wxyz`` (N, 4)
-    scalar-first orientation quaternions, or None.
-    """
-
-    t: FloatArray
-    acc: FloatArray
-    gyr: FloatArray
-    quat_wxyz: FloatArray | None = None
-
-
 def log_imu(rec: rr.RecordingStream, segment: str, series: ImuSeries) -> None:
     """``imu/<segment>/acc``, ``/gyr`` (3 series each) and ``/quat`` (4 series)."""
     for name, values, unit in (("acc", series.acc, "m/s²"), ("gyr", series.gyr, "rad/s")):
@@ -480,6 +466,10 @@ def log_take_folder(
         for segment, series in read_imu_csv(imu_path).items():
             log_imu(rec, segment, series)
         logged.append("raw/imu.csv")
+    elif (decoded := imu_raw.read_imu_xbus(folder)) is not None:
+        for segment, series in decoded.items():
+            log_imu(rec, segment, series)
+        logged.append(imu_raw.XBUS_FILE)
     session_log = folder / "raw" / "session.jsonl"
     if session_log.is_file():
         for line in session_log.read_text().splitlines():

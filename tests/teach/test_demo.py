@@ -48,6 +48,14 @@ def test_the_recording_has_the_executed_robot_pose(demo_run: tuple[int, Path]) -
         rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
     for entity in (rerun_log.ROBOT_EXECUTED, rerun_log.ROBOT_PLANNED, rerun_log.HAND_CORRECTED):
         assert rows.get(f"/{entity}/{rerun_log.TIP_SUFFIX}", 0) > 100, entity
+    # The twins' camera frames and Xbus stream, from raw/.
+    assert rows.get("/" + rerun_log.CAMERA_IMAGE, 0) > 20
+    assert rows.get("/" + rerun_log.CAMERA_DETECTIONS, 0) > 100
+    for segment in ("upper_arm", "forearm", "hand"):
+        for name in ("acc", "gyr", "quat"):
+            assert rows.get(f"/{rerun_log.IMU}/{segment}/{name}", 0) > 1000, (segment, name)
+    raw = sum(p.stat().st_size for p in (folder / "raw").rglob("*") if p.is_file())
+    assert raw < 4_000_000  # a few MB: JPEGs at 2 frames/s, not every frame
     assert rows.get("/" + rerun_log.SESSION_LOG, 0) >= 5
 
 
