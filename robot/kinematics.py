@@ -211,6 +211,36 @@ class SawyerKinematics:
             return pos[0].copy(), rot[0].copy()
         return pos, rot
 
+    def frame_origins(self, q: ArrayLike) -> FloatArray:
+        """Origins of the chain's frames, for drawing the arm's links.
+
+        Parameters
+        ----------
+        q : (7,) or (N, 7) rad
+
+        Returns
+        -------
+        (10, 3) or (N, 10, 3) m, base frame: the base, ``right_l0`` … ``right_l6``,
+        ``right_hand`` and the tool tip (the last one is :meth:`forward`'s position).
+        """
+        joints = _check_q(q)
+        qs = joints.reshape(-1, N_JOINTS)
+        n = qs.shape[0]
+        cols = [np.tile(e, (n, 1)) for e in np.eye(3)]
+        pos = np.zeros((n, 3))
+        out = [pos.copy()]
+        for i in range(N_JOINTS):  # the same recursion as forward()
+            o_r, o_t = self._origins[i, :3, :3], self._origins[i, :3, 3]
+            pos = pos + cols[0] * o_t[0] + cols[1] * o_t[1] + cols[2] * o_t[2]
+            out.append(pos)
+            b = [cols[0] * o_r[0, k] + cols[1] * o_r[1, k] + cols[2] * o_r[2, k] for k in range(3)]
+            c, s = np.cos(qs[:, i])[:, None], np.sin(qs[:, i])[:, None]
+            cols = [c * b[0] + s * b[1], c * b[1] - s * b[0], b[2]]
+        hand = pos + sum(cols[k] * RIGHT_HAND_XYZ[k] for k in range(3))
+        tip = pos + sum(cols[k] * self._hand_tool[k, 3] for k in range(3))
+        frames = np.stack([*out, hand, tip], axis=1)
+        return frames[0] if joints.ndim == 1 else frames
+
     def forward_with_jacobian(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Tool pose and the geometric Jacobian at one configuration.
 

@@ -57,6 +57,9 @@ PAIRS = "world/pairs"
 ROBOT = "world/robot"
 ROBOT_PLANNED = "world/robot/planned"  # planned tool path (trajectory.csv)
 ROBOT_EXECUTED = "world/robot/executed"  # the robot's executed tool pose
+ROBOT_LINKS = "world/robot/links"  # dry-run preview: the arm's frame origins as a line strip
+ROBOT_CUBES = "world/robot/cubes"  # + /<id>: the cubes as the preview moves them
+ROBOT_SAFETY = "world/robot/safety"  # the safety gate's verdict, text on replay_time
 CAMERA = "camera"
 CAMERA_IMAGE = "camera/image"
 CAMERA_DETECTIONS = "camera/detections"
@@ -83,7 +86,10 @@ COLOURS: dict[str, tuple[int, int, int]] = {
     PAIRS: (220, 40, 180),
     ROBOT_PLANNED: (90, 90, 220),
     ROBOT_EXECUTED: (30, 30, 30),
+    ROBOT_LINKS: (120, 130, 150),
 }
+PREVIEW_RATE = 25.0  # Hz, samples of the dry-run preview (the trajectory is at 100 Hz)
+GRASP_REACH = 0.05  # m, a cube this close to the tool tip at a pinch close is the one taken
 
 
 def blueprint() -> rrb.Blueprint:
@@ -95,7 +101,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.Spatial2DView(name="wrist camera", origin=CAMERA),
                 rrb.TimeSeriesView(name="trigger and gripper", contents=[TRIGGER, GRIPPER]),
                 rrb.TimeSeriesView(name="IMU", origin=IMU),
-                rrb.TextLogView(name="session", origin=SESSION_LOG),
+                rrb.TextLogView(name="session", contents=[SESSION_LOG, ROBOT_SAFETY]),
                 row_shares=[3, 1, 2, 1],
             ),
             column_shares=[3, 2],
@@ -379,6 +385,127 @@ def log_robot_trajectory(
         )
 
 
+def preview_cubes(
+    tip: FloatArray, gripper: FloatArray, cubes: Mapping[int, FloatArray]
+) -> dict[int, FloatArray]:
+    """Where each cube is at each sample if the pinch takes the nearest cube when it closes.
+
+    Parameters
+    ----------
+    tip : (N, 3) m, tool tip. gripper : (N,) 0 open / 1 closed. cubes : id -> (3,) start.
+
+    Returns
+    -------
+    id -> (N, 3) m: a cube taken at a close keeps its offset to the tip until the open.
+    """
+    ids = list(cubes)
+    where = np.array([cubes[i] for i in ids], dtype=np.float64).reshape(-1, 3)
+    out = np.zeros((tip.shape[0], len(ids), 3))
+    held: int | None = None
+    offset = np.zeros(3)
+    closed = gripper > 0.5
+    for k in range(tip.shape[0]):
+        if closed[k] and (k == 0 or not closed[k - 1]) and ids:
+            distance = np.linalg.norm(where - tip[k], axis=1)
+            nearest = int(np.argmin(distance))
+            held = nearest if distance[nearest] <= GRASP_REACH else None
+            if held is not None:
+                offset = where[held] - tip[k]
+        elif not closed[k]:
+            held = None
+        if held is not None:
+            where[held] = tip[k] + offset
+        out[k] = where
+    return {i: out[:, j] for j, i in enumerate(ids)}
+
+
+def log_robot_preview(
+    rec: rr.RecordingStream,
+    t: FloatArray,
+    q: FloatArray,
+    tip: FloatArray,
+    gripper: FloatArray,
+    *,
+    cubes: Mapping[int, FloatArray],
+    verdicts: Mapping[str, str],
+) -> None:
+    """The dry run before replay: the Sawyer's links driven by the planned joints.
+
+    Parameters
+    ----------
+    t : (N,) s, replay time. q : (N, 7) rad. tip : (N, 3) m, the file's tool tip.
+    gripper : (N,) 0/1. cubes : id -> (3,) m, where the camera saw each cube first.
+    verdicts : trajectory name -> the safety gate's verdict ("passed" or the refusal).
+
+    The links are the frame origins of :meth:`robot.kinematics.SawyerKinematics.
+    frame_origins` (base → right_l0 … right_l6 → right_hand) then the tool tip, one line
+    strip per sample at :data:`PREVIEW_RATE`, on ``replay_time``; the cubes move with the
+    pinch (:func:`preview_cubes`); the verdicts are text at the trajectory's start.
+    """
+    from robot.kinematics import SawyerKinematics
+
+    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else PREVIEW_RATE
+    step = max(1, round(rate / PREVIEW_RATE))
+    rows = np.unique(np.append(np.arange(0, t.size, step), t.size - 1))
+    frames = SawyerKinematics().frame_origins(q[rows])[:, :-1]  # up to right_hand
+    strips = np.concatenate([frames, tip[rows, None, :]], axis=1)
+    index = [rr.TimeColumn(REPLAY_TIME, duration=np.asarray(t[rows], dtype=np.float64))]
+    passed = all(v == "passed" for v in verdicts.values())
+    colour = COLOURS[ROBOT_LINKS] if passed else (220, 40, 40)
+    summary = "; ".join(f"{name}: {v}" for name, v in verdicts.items())
+    rec.log(
+        ROBOT_LINKS,
+        rr.LineStrips3D.from_fields(
+            colors=[colour], radii=[0.018], labels=[f"safety gate: {summary}"], show_labels=False
+        ),
+        static=True,
+    )
+    rec.send_columns(ROBOT_LINKS, indexes=index, columns=rr.LineStrips3D.columns(strips=strips))
+    moved = preview_cubes(tip, gripper, cubes)
+    for cube_id, track in moved.items():
+        n = rows.size
+        rec.send_columns(
+            f"{ROBOT_CUBES}/{cube_id}",
+            indexes=index,
+            columns=rr.Boxes3D.columns(
+                centers=track[rows],
+                half_sizes=np.full((n, 3), CUBE_HALF),
+                labels=[str(cube_id)] * n,
+            ),
+        )
+    rec.set_time(REPLAY_TIME, duration=float(t[0]))
+    for name, verdict in verdicts.items():
+        level = "INFO" if verdict == "passed" else "ERROR"
+        rec.log(ROBOT_SAFETY, rr.TextLog(f"safety gate, {name} trajectory: {verdict}", level=level))
+    rec.reset_time()
+
+
+def _first_cube_positions(objects: ObjectObservations) -> dict[int, FloatArray]:
+    """Each cube where the camera saw it in its first second (median of the sightings)."""
+    out = {}
+    for object_id in objects.object_ids():
+        t, p = objects.track(object_id)
+        out[int(object_id)] = np.median(p[t <= t[0] + 1.0], axis=0)
+    return out
+
+
+def _safety_verdicts(folder: Path) -> dict[str, str]:
+    """``take.json``'s ``safety`` (trajectory -> verdict), else the planned one passed.
+
+    ``teach plan`` writes ``trajectory.csv`` only after the safety check passed.
+    """
+    meta = folder / "take.json"
+    if meta.is_file():
+        try:
+            document = json.loads(meta.read_text())
+        except json.JSONDecodeError as err:
+            raise TakeError(meta, f"not valid JSON: {err.msg}", row=err.lineno) from None
+        safety = document.get("safety") if isinstance(document, dict) else None
+        if isinstance(safety, dict) and safety:
+            return {str(k): str(v) for k, v in safety.items()}
+    return {"planned": "passed"}
+
+
 # ------------------------------------------------------------------------------ a whole take
 def read_imu_csv(path: Path) -> dict[str, ImuSeries]:
     """``raw/imu.csv`` (``t,segment,ax,ay,az,gx,gy,gz[,qw,qx,qy,qz]``) → series per segment."""
@@ -452,6 +579,16 @@ def log_take_folder(
             rec, ROBOT_PLANNED, table[:, 0], table[:, 8:11], q=table[:, 1:8], gripper=table[:, 11]
         )
         logged.append(trajectory.name)
+        cubes = (
+            _first_cube_positions(take_io.read_objects(folder))
+            if (folder / take_io.OBJECTS_FILE).is_file()
+            else {}
+        )
+        log_robot_preview(
+            rec, table[:, 0], table[:, 1:8], table[:, 8:11], table[:, 11],
+            cubes=cubes, verdicts=_safety_verdicts(folder),
+        )  # fmt: skip
+        logged.append("preview")
     if executed is not None:
         log_robot_trajectory(
             rec, ROBOT_EXECUTED, executed["t"], executed["tool_p"], q=executed.get("q")

@@ -234,17 +234,19 @@ def run(args: argparse.Namespace) -> int:
             console.print(f"  {name}: the safety gate refused it: {result.outcome.refused}")
             log(f"{name} replay refused by the safety gate: {result.outcome.refused}")
 
-    _step(console, log, "rerun recording")
-    executed = replays["corrected"].executed
-    path = rerun_log.write_take_recording(folder, executed=executed, spawn=args.spawn)
-
     verdicts = {
         name: "refused" if r.outcome.refused else ("success" if r.outcome.success else "failure")
         for name, r in replays.items()
     }
+    # The safety gate's verdict of each plan, for the dry-run preview in the recording.
+    safety = {name: r.outcome.refused or "passed" for name, r in replays.items()}
     meta = json.loads((folder / TAKE_JSON).read_text())
-    meta.update(verdict=verdicts["corrected"], replays=verdicts)
+    meta.update(verdict=verdicts["corrected"], replays=verdicts, safety=safety)
     (folder / TAKE_JSON).write_text(json.dumps(meta, indent=2))
+
+    _step(console, log, "rerun recording (with the dry-run preview of the planned trajectory)")
+    executed = replays["corrected"].executed
+    path = rerun_log.write_take_recording(folder, executed=executed, spawn=args.spawn)
     console.print(success_table(replays))
     console.print(f"take folder: {folder}")
     console.print(f"rerun recording: {path}  (open it with `teach view {folder}`)")

@@ -47,6 +47,11 @@ TRAJECTORY_FILE = "trajectory.csv"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``teach plan``."""
     parser.add_argument("dir", type=Path, help="take folder after `teach correct`")
+    parser.add_argument(
+        "--preview",
+        action="store_true",
+        help="rewrite the take's recording.rrd with the dry-run preview (open: teach view DIR)",
+    )
     add_plan_arguments(parser)
     add_config_arguments(parser)
 
@@ -234,4 +239,9 @@ def run(args: argparse.Namespace) -> int:
         f"→ {PROGRAM_FILE}, {TRAJECTORY_FILE}"
     )
     print_summary(console, plan, kinematics)
+    if args.preview:
+        from teach import rerun_log
+
+        path = rerun_log.write_take_recording(folder)
+        console.print(f"  dry-run preview (replay_time, world/robot/links): {path}")
     return 0

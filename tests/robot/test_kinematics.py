@@ -158,3 +158,22 @@ def test_rotation_error_is_the_rotation_vector(axis: list[float], angle: float) 
     base = Rotation.from_rotvec([0.3, -0.2, 0.1]).as_matrix()
     target = Rotation.from_rotvec(omega).as_matrix() @ base
     np.testing.assert_allclose(rotation_error(target, base), omega, atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_frame_origins_follow_the_chain_to_the_tool_tip(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    tool = rng.uniform(-0.2, 0.2, 3)
+    kin = SawyerKinematics(tool)
+    q = rng.uniform(kin.lower, kin.upper, (5, 7))
+    frames = kin.frame_origins(q)
+    assert frames.shape == (5, 10, 3)
+    np.testing.assert_allclose(frames[:, 0], 0.0)
+    np.testing.assert_allclose(frames[:, 1], [[0, 0, 0.08]] * 5)  # right_l0 above the base
+    for k in range(5):
+        np.testing.assert_allclose(frames[k, -1], independent_fk(q[k], tool)[0], atol=1e-9)
+        np.testing.assert_allclose(frames[k, -2], independent_fk(q[k], np.zeros(3))[0], atol=1e-9)
+        # Consecutive origins are the URDF offsets apart, whatever the joints.
+        lengths = np.linalg.norm(np.diff(frames[k, :8], axis=0), axis=1)
+        np.testing.assert_allclose(lengths, [np.linalg.norm(x) for x, _ in URDF_TABLE], atol=1e-9)
+    np.testing.assert_allclose(kin.frame_origins(q[0]), frames[0])

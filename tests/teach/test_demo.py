@@ -9,6 +9,7 @@ import pytest
 import rerun as rr
 
 from teach import rerun_log
+from teach import take as take_io
 from teach.cli import main
 
 
@@ -57,6 +58,11 @@ def test_the_recording_has_the_executed_robot_pose(demo_run: tuple[int, Path]) -
     raw = sum(p.stat().st_size for p in (folder / "raw").rglob("*") if p.is_file())
     assert raw < 4_000_000  # a few MB: JPEGs at 2 frames/s, not every frame
     assert rows.get("/" + rerun_log.SESSION_LOG, 0) >= 5
+    # The dry-run preview: the arm's links on replay time and the gate's verdicts.
+    assert rows.get("/" + rerun_log.ROBOT_LINKS, 0) > 100
+    for cube_id in take_io.read_objects(folder).object_ids():
+        assert rows.get(f"/{rerun_log.ROBOT_CUBES}/{cube_id}", 0) > 100, cube_id
+    assert rows.get("/" + rerun_log.ROBOT_SAFETY, 0) == 2  # corrected and uncorrected
 
 
 def test_the_demo_replaces_its_own_take_but_nothing_else(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -150,6 +152,56 @@ def test_camera_images_and_marker_outlines_are_on_take_time(take: Path, recordin
     assert last == ["7"]
     blob = column(recording, "/" + rerun_log.CAMERA_IMAGE, "blob")[0]
     assert isinstance(blob, list) and bytes(blob[0])[:2] == b"\xff\xd8"  # JPEG as recorded
+
+
+def test_the_dry_run_preview_drives_the_links_with_the_planned_joints(
+    take: Path, recording: Path
+) -> None:
+    table = np.loadtxt(take / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
+    rows = rows_by_entity(recording)
+    n = rows.get("/" + rerun_log.ROBOT_LINKS, 0)
+    duration = table[-1, 0] - table[0, 0]
+    # One strip per 1/25 s of the trajectory (plus its last sample and the style row).
+    assert abs(n - (duration * rerun_log.PREVIEW_RATE + 2)) <= 2
+    strips = column(recording, "/" + rerun_log.ROBOT_LINKS, "strips")
+    last = np.asarray(strips[-1], dtype=float)[0]
+    assert last.shape == (10, 3)  # base, right_l0..l6, right_hand, tool tip
+    np.testing.assert_allclose(last[-1], table[-1, 8:11], atol=1e-5)
+    np.testing.assert_allclose(last[0], [0.0, 0.0, 0.0])
+    texts = column(recording, "/" + rerun_log.ROBOT_SAFETY, "text")
+    assert texts == [["safety gate, planned trajectory: passed"]]
+
+
+def test_the_preview_carries_each_cube_to_the_programs_place(take: Path) -> None:
+    table = np.loadtxt(take / "trajectory.csv", delimiter=",", skiprows=1, ndmin=2)
+    start = rerun_log._first_cube_positions(take_io.read_objects(take))
+    moved = rerun_log.preview_cubes(table[:, 8:11], table[:, 11], start)
+    places = [e for e in json.loads((take / "correction.json").read_text())["events"]
+              if e["kind"] == "place"]  # fmt: skip
+    assert places
+    for event in places:
+        final = moved[int(event["object_id"])][-1]
+        assert np.linalg.norm(final[:2] - np.asarray(event["position"])[:2]) < 0.01
+
+
+def test_teach_plan_preview_writes_the_dry_run(take: Path, tmp_path: Path) -> None:
+    folder = tmp_path / "take"
+    shutil.copytree(take, folder)
+    (folder / rerun_log.RECORDING_FILE).unlink(missing_ok=True)
+    assert main(["plan", str(folder), "--preview"]) == 0
+    rows = rows_by_entity(folder / rerun_log.RECORDING_FILE)
+    assert rows.get("/" + rerun_log.ROBOT_LINKS, 0) > 100
+
+
+def test_a_pinch_closing_far_from_every_cube_takes_none() -> None:
+    t = np.arange(6)
+    tip = np.array([[0, 0, 0], [0, 0, 0], [0.1, 0, 0], [0.5, 0, 0], [0.5, 0, 0], [0.9, 0, 0.0]])
+    tip = tip + np.array([0.0, 0.0, 0.01])
+    gripper = np.array([0, 1, 1, 0, 1, 1.0])
+    moved = rerun_log.preview_cubes(tip, gripper, {1: np.zeros(3), 2: np.array([0.5, 0.2, 0])})
+    # Cube 1 rides from the first close to the open (offset kept); cube 2 is out of reach.
+    np.testing.assert_allclose(moved[1][:, 0], [0, 0, 0.1, 0.1, 0.1, 0.1])
+    np.testing.assert_allclose(moved[2], np.tile([0.5, 0.2, 0], (t.size, 1)))
 
 
 def test_the_trigger_series_holds_every_change_of_the_file(take: Path, recording: Path) -> None:
