@@ -6,8 +6,10 @@ For each noise level (the paper's, and twice it) ``N`` random takes
 (every event within 10 mm in 3-D), median and 95th-percentile event error (horizontal,
 pooled over all events), whole-trajectory RMSE (median over takes), and the quality
 verdict's flag rates (share of failing takes flagged ``review``/``redo``, share of
-succeeding takes flagged). A take whose correction raises counts as a failure, with its
-raw IMU errors, and as flagged (the user is told). Two worker processes.
+succeeding takes flagged), and how often every event was paired with its own cube and
+kind (so that a failure can be told apart: wrong pairs, or the camera's own error). A
+take whose correction raises counts as a failure, with its raw IMU errors, and as flagged
+(the user is told). Two worker processes.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class ModeResult:
     crashed: bool
     seconds: float
     flags: list[str] = field(default_factory=list)
+    paired_right: bool = False  # every event paired, with its own cube and kind
 
 
 def run_take(job: tuple[int, str]) -> dict[str, Any]:
@@ -84,6 +87,7 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
                 crashed=False,
                 seconds=time.perf_counter() - start,
                 flags=quality.flags,
+                paired_right=paired_right(correction, sim),
             )
         except Exception:  # a crash is a failed take the user is told about
             score = score_events(sim.hand, truth)
@@ -99,6 +103,24 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
             )
         out[mode] = result
     return out
+
+
+def paired_right(correction: Any, sim: Any) -> bool:
+    """Whether every true event has a pair with its own cube and kind."""
+    for event in sim.demo.events:
+        found = False
+        for pair in correction.pairs:
+            poi = correction.hand_pois[pair.hand_index]
+            if not poi.s - 1e-6 <= event.t <= poi.e + 1e-6:
+                continue
+            obj = correction.object_pois[pair.object_index]
+            kinds = correction.object_kinds
+            kind = kinds[pair.object_index] if pair.object_index < len(kinds) else event.kind
+            found = obj.object_id == event.cube_id and kind == event.kind
+            break
+        if not found:
+            return False
+    return True
 
 
 def run_suite(noise: str, n: int, workers: int = WORKERS) -> list[dict[str, Any]]:
@@ -127,6 +149,7 @@ def summarise(rows: list[dict[str, Any]], mode: str) -> dict[str, float]:
         "flag_failing": float(np.mean([r.flagged for r in failing])) if failing else float("nan"),
         "flag_passing": float(np.mean([r.flagged for r in passing])) if passing else float("nan"),
         "crashed": sum(r.crashed for r in results),
+        "paired_right": float(np.mean([r.paired_right for r in results])),
         "seconds": float(np.mean([r.seconds for r in results])),
     }
 
@@ -151,6 +174,7 @@ def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
         ("trajectory RMSE (median)", lambda s: f"{s['rmse_mm']:.1f} mm"),
         ("failing takes flagged", lambda s: f"{_pct(s['flag_failing'])} of {s['failing']:.0f}"),
         ("succeeding takes flagged", lambda s: _pct(s["flag_passing"])),
+        ("every event paired with its own cube", lambda s: _pct(s["paired_right"])),
         ("errors raised", lambda s: f"{s['crashed']:.0f}"),
         ("time per take", lambda s: f"{s['seconds']:.2f} s"),
     ]
