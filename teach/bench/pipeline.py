@@ -65,17 +65,20 @@ def long_take(seconds: float, seed: int) -> Path:
 
 MEASURE = """
 import resource, sys, time
-from pathlib import Path
 start = time.perf_counter()
+import teach.commands.correct, pipeline.paper, pipeline.robust
 from teach.cli import main
-code = main(["correct", sys.argv[1], "--out", sys.argv[2]])
-print(time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, code)
+imported = time.perf_counter()
+code = main(["correct", sys.argv[1], "--out", sys.argv[2], "--mode", sys.argv[3]])
+done = time.perf_counter()
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(done - start, done - imported, peak, code)
 """
 
 
-def scaling(console: Console, lengths: tuple[float, ...]) -> None:
-    table = Table(title="teach correct vs take length (fresh process each; paper mode)")
-    for column in ("take s", "hand samples", "wall s", "peak MB", "exit"):
+def scaling(console: Console, lengths: tuple[float, ...], mode: str) -> None:
+    table = Table(title=f"teach correct vs take length (fresh process each; {mode} mode)")
+    for column in ("take s", "hand samples", "process wall s", "correct s", "peak MB", "exit"):
         table.add_column(column, justify="right")
     walls: dict[float, tuple[int, float]] = {}
     for seconds in lengths:
@@ -83,19 +86,25 @@ def scaling(console: Console, lengths: tuple[float, ...]) -> None:
         samples = sum(1 for _ in (folder / "hand.csv").open()) - 1
         out = folder / "out"
         done = subprocess.run(
-            [sys.executable, "-c", MEASURE, str(folder), str(out)],
+            [sys.executable, "-c", MEASURE, str(folder), str(out), mode],
             capture_output=True, text=True, check=False,
         )  # fmt: skip
-        wall, peak_kb, code = done.stdout.strip().splitlines()[-1].split()
-        walls[seconds] = (samples, float(wall))
-        table.add_row(f"{seconds:.0f}", str(samples), f"{float(wall):.2f}",
+        wall, work, peak_kb, code = done.stdout.strip().splitlines()[-1].split()
+        walls[seconds] = (samples, float(work))
+        table.add_row(f"{seconds:.0f}", str(samples), f"{float(wall):.2f}", f"{float(work):.2f}",
                       f"{int(peak_kb) / 1024:.0f}", code)  # fmt: skip
+        if code != "0":
+            console.print(f"[red]{seconds:.0f} s take: {done.stderr.strip()[-300:]}[/red]")
     console.print(table)
+    console.print(
+        "process wall = interpreter start, imports (numpy, scipy, scikit-learn) and the "
+        "command; correct = reading the take, correcting, writing the results"
+    )
     (n0, w0), (n1, w1) = walls[lengths[0]], walls[lengths[-1]]
     nlogn = (n1 * math.log(n1)) / (n0 * math.log(n0))
     console.print(
-        f"growth {lengths[0]:.0f} s → {lengths[-1]:.0f} s: time ×{w1 / w0:.1f} for ×{n1 / n0:.1f} "
-        f"samples (n log n would be ×{nlogn:.1f}; includes ~constant start-up)"
+        f"growth {lengths[0]:.0f} s → {lengths[-1]:.0f} s: correct ×{w1 / w0:.1f} for "
+        f"×{n1 / n0:.1f} samples (n log n would be ×{nlogn:.1f})"
     )
 
 
@@ -104,4 +113,5 @@ def run(quick: bool) -> None:
     start = time.perf_counter()
     table_i(console, range(2) if quick else range(5), "paper")
     console.print(f"[dim]Table I: {time.perf_counter() - start:.1f} s[/dim]")
-    scaling(console, (60.0, 300.0) if quick else (60.0, 300.0, 1200.0))
+    for mode in ("paper", "robust"):
+        scaling(console, (60.0, 300.0) if quick else (60.0, 300.0, 1200.0), mode)
