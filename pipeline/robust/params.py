@@ -40,6 +40,8 @@ class RobustParams:
         and one of detection latency between the camera and trigger clocks).
     rest_radius : m. Half a cube side: a detection within it of a resting spot's median
         is the cube still lying there; a cube displaced by less did not visibly move.
+    place_radius : m. One cube side: runs of detections (views) closer than this are one
+        resting place — a cube displaced by less still covers its footprint.
     rest_min_detections : 1. A resting spot must be seen in at least this many frames (two:
         one detection is as likely a cube passing by in the pinch).
     still_radius : m. The hand is still while it stays within this radius (a third of a
@@ -68,6 +70,7 @@ class RobustParams:
     frame_period: float = 0.1  # s, CAMERA_FRAME_PERIOD
     time_tolerance: float = 0.3  # s, 3 frame periods
     rest_radius: float = 0.015  # m, CUBE_SIDE / 2
+    place_radius: float = 0.030  # m, CUBE_SIDE
     rest_min_detections: int = 2
     still_radius: float = 0.010  # m, CUBE_SIDE / 3
     dwell_radius: float = 0.030  # m, CUBE_SIDE
@@ -84,6 +87,7 @@ class RobustParams:
             "frame_period",
             "time_tolerance",
             "rest_radius",
+            "place_radius",
             "still_radius",
             "dwell_radius",
             "min_pause",

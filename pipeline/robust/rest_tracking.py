@@ -18,6 +18,12 @@ direct neighbour in time. The camera bounds when each event may have happened:
   there: ``[t_before, R.e]``.
 
 A cube that never changes spot is not manipulated and gives no POI.
+
+Detections of a cube lying at one place can form several runs a little apart: the cube
+alone and the cube still in the pinch are seen under different conditions, each with its
+own systematic error. Consecutive runs closer than ``place_radius`` (a cube side: a cube
+displaced by less still covers its footprint, which is no move) are one place, at the
+mean of the runs' medians — independent views of the same place, averaged.
 """
 
 from __future__ import annotations
@@ -106,23 +112,31 @@ def cube_spots(object_id: int, t: FloatArray, p: FloatArray, params: RobustParam
                 merged[-1] = (pa, b)
                 continue
         merged.append((a, b))
-    spots = []
+    # Each merged run is one view of the cube lying still (alone, or in the still pinch);
+    # consecutive views closer than place_radius are one place, at the mean of the views.
+    views: list[tuple[int, int, FloatArray]] = []
     for a, b in merged:
-        # Inside a merged spot, only the detections at the spot count for its position.
         seg = p[a : b + 1]
         centre = np.median(seg, axis=0)
         near = np.linalg.norm(seg - centre, axis=1) < params.rest_radius
-        spots.append(
-            Spot(
-                object_id=object_id,
-                first=a,
-                last=b,
-                s=float(t[a]),
-                e=float(t[b]),
-                P=np.median(seg[near], axis=0),
-            )
+        views.append((a, b, np.median(seg[near], axis=0)))
+    groups: list[list[tuple[int, int, FloatArray]]] = []
+    for view in views:
+        if groups and np.linalg.norm(view[2] - groups[-1][0][2]) < params.place_radius:
+            groups[-1].append(view)
+        else:
+            groups.append([view])
+    return [
+        Spot(
+            object_id=object_id,
+            first=group[0][0],
+            last=group[-1][1],
+            s=float(t[group[0][0]]),
+            e=float(t[group[-1][1]]),
+            P=np.mean([view[2] for view in group], axis=0),
         )
-    return spots
+        for group in groups
+    ]
 
 
 def track_rests(objects: ObjectObservations, params: RobustParams, t_end: float) -> RestTracking:

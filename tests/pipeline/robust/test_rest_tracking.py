@@ -71,10 +71,10 @@ def test_detections_in_motion_make_no_spot():
     st.integers(0, 2**16),
 )
 def test_one_spot_per_rest_whatever_the_durations(rests, seed):
-    # Consecutive rests at least a cube side apart are distinct spots, however long.
+    # Consecutive rests more than a cube side apart are distinct spots, however long.
     kept = [rests[0]]
     for x, y, d in rests[1:]:
-        if np.hypot(x - kept[-1][0], y - kept[-1][1]) >= 0.03:
+        if np.hypot(x - kept[-1][0], y - kept[-1][1]) >= 0.035:
             kept.append((x, y, d))
     t, p, _ = _track([([x, y, 0.015], d) for x, y, d in kept], seed=seed)
     # Drop a fifth of the frames at random, as a camera misses detections.
