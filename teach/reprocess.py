@@ -1,8 +1,9 @@
 """Recompute a take from its raw streams with the current config; rewrite its ``.rrd``.
 
 ``raw/imu.csv`` → inertial tool-tip estimate (:func:`pipeline.inertial.estimate`, the
-``[inertial]`` config) → ``hand.csv`` (take time ≥ 0); ``raw/objects.csv`` →
-``objects.csv``; ``raw/trigger.csv`` → ``trigger.csv``; then ``teach correct`` and the
+``[inertial]`` config) → ``hand.csv`` (take time ≥ 0, before ``take.json``'s
+``recording_stop``); ``raw/objects.csv`` → ``objects.csv``; ``raw/trigger.csv`` →
+``trigger.csv`` (the pinch changes inside the same window); then ``teach correct`` and the
 rerun view. A take cut short by a crash is processed as far as its raw streams go.
 """
 
@@ -35,14 +36,19 @@ def rebuild_take_files(folder: Path, params: InertialParams) -> dict[str, int]:
         )
     except ValueError as err:
         raise TakeError(folder / session.IMU_FILE, f"inertial estimate: {err}") from None
-    keep = result.t >= 0.0
+    # The recording window the operator marked (take.json), else everything from 0.
+    stop = float(meta.get("recording_stop", np.inf))
+    keep = (result.t >= 0.0) & (result.t < stop)
     hand = HandTrajectory(t=result.t[keep], p=result.tip[keep])
     if hand.t.size < 2:
         raise TakeError(folder / session.IMU_FILE, "no IMU samples after the take's start")
     objects = session.read_raw_numeric(folder, session.OBJECTS_FILE, session.OBJECT_COLUMNS)
+    objects = objects[objects[:, 0] < stop]
     if objects.shape[0] == 0:
         raise TakeError(folder / session.OBJECTS_FILE, "no camera detections")
     trigger = session.read_raw_numeric(folder, session.TRIGGER_FILE, session.TRIGGER_COLUMNS)
+    # The pinch: changes inside the window (the double presses around it are controls).
+    trigger = trigger[(trigger[:, 0] >= 0.0) & (trigger[:, 0] < stop)]
     if trigger.shape[0] == 0 or trigger[0, 0] != 0.0:
         trigger = np.vstack([[0.0, 0.0], trigger])  # released at the start (DESIGN.md)
     take_io.write_hand(folder, hand)

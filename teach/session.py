@@ -22,14 +22,31 @@ file               columns                                    stream
 
 Times are seconds of take time (0 = start of the demonstration; the IMUs' still
 calibration pose comes before 0).
+
+Operator controls
+-----------------
+The raw streams run from the calibration on; the *recording* is the window the operator
+marks: a double press of the trigger (two presses within ``session.double_press_window``,
+:class:`DoublePress`) starts it when armed and ends it while recording — in between, the
+trigger is the pinch, and the double press that ends the take is not part of it (the
+window ends at its first press; ``take.json`` ``recording_start``/``recording_stop``).
+Enter does the same from the keyboard, ``q`` quits; the keyboard is read from the
+terminal itself (:class:`Keyboard`, ``/dev/tty``), so it works headless and over ssh.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import dataclasses
 import enum
+import itertools
 import json
+import os
+import select
+import termios
 import time
+import tty
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -129,6 +146,79 @@ class StateMachine:
         self._write(entry)
 
 
+# ------------------------------------------------------------------------------ operator controls
+class DoublePress:
+    """Two trigger presses within ``window`` seconds make a double press.
+
+    Feed every trigger change; :meth:`feed` is True at the second press. A third press
+    starts a new pair (a triple press is one double press).
+    """
+
+    def __init__(self, window: float) -> None:
+        if not window > 0:
+            raise ValueError(f"window must be > 0 s, got {window}")
+        self.window = window
+        self.first: float | None = None  # time of the pending first press
+        self.last_first: float | None = None  # first press of the last double press
+        self._pressed = False
+
+    def feed(self, t: float, pressed: bool) -> bool:
+        """One trigger state at ``t`` (s); True if it completes a double press."""
+        edge = pressed and not self._pressed
+        self._pressed = pressed
+        if not edge:
+            return False
+        if self.first is not None and t - self.first <= self.window:
+            self.last_first, self.first = self.first, None
+            return True
+        self.first = t
+        return False
+
+
+class Keyboard:
+    """Single keys from a terminal (default the process's own, ``/dev/tty``), unbuffered.
+
+    The terminal is put in cbreak mode while open (restored on close), so a key counts
+    without Enter; Enter itself reads as ``"enter"``.
+    """
+
+    def __init__(self, path: str = "/dev/tty") -> None:
+        self.fd = os.open(path, os.O_RDWR | os.O_NOCTTY)
+        self._saved: list[Any] | None = None
+        with contextlib.suppress(termios.error):
+            self._saved = termios.tcgetattr(self.fd)
+            tty.setcbreak(self.fd, termios.TCSANOW)  # keep keys typed ahead
+
+    @classmethod
+    def of_terminal(cls) -> Keyboard | None:
+        """The controlling terminal's keyboard, or None without one."""
+        try:
+            return cls()
+        except OSError:
+            return None
+
+    def key(self, timeout: float | None = 0.0) -> str | None:
+        """The next key (``"enter"``, ``"q"``, ...) or None after ``timeout`` s."""
+        readable, _, _ = select.select([self.fd], [], [], timeout)
+        if not readable:
+            return None
+        data = os.read(self.fd, 1)
+        if not data:
+            return None
+        char = data.decode(errors="replace")
+        return "enter" if char in "\r\n" else char.lower()
+
+    def close(self) -> None:
+        """Restore the terminal and close it."""
+        if self.fd < 0:
+            return
+        if self._saved is not None:
+            with contextlib.suppress(termios.error):
+                termios.tcsetattr(self.fd, termios.TCSADRAIN, self._saved)
+        os.close(self.fd)
+        self.fd = -1
+
+
 # ------------------------------------------------------------------------------ raw streams
 class RawWriter:
     """Append rows to one CSV stream; flush to the OS at least every ``interval`` seconds."""
@@ -136,6 +226,7 @@ class RawWriter:
     def __init__(self, path: Path, columns: Sequence[str], interval: float = FLUSH_INTERVAL):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
+        self.columns = tuple(columns)
         self._handle: IO[str] = path.open("a", newline="")
         self._writer = csv.writer(self._handle, lineterminator="\n")
         self._writer.writerow(columns)
@@ -162,6 +253,15 @@ class RawWriter:
         if not self._handle.closed:
             self._handle.flush()
             self._handle.close()
+
+    def restart(self) -> None:
+        """Drop every row written so far (a redo of the take); keep the header."""
+        self.close()
+        self._handle = self.path.open("w", newline="")
+        self._writer = csv.writer(self._handle, lineterminator="\n")
+        self._writer.writerow(self.columns)
+        self._handle.flush()
+        self.rows = 0
 
 
 def read_raw_csv(path: Path, columns: Sequence[str]) -> list[list[str]]:
@@ -233,8 +333,15 @@ class SimulatedCell:
     meta: dict[str, Any]
 
     @classmethod
-    def table_task(cls, task: int, seed: int, noise: str = "paper") -> SimulatedCell:
-        """Table I task ``task`` (layout and noise from ``seed``)."""
+    def table_task(
+        cls, task: int, seed: int, noise: str = "paper", *, controls: bool = True
+    ) -> SimulatedCell:
+        """Table I task ``task`` (layout and noise from ``seed``).
+
+        With ``controls`` the operator double presses the trigger to start (just before
+        the demonstration) and to end the recording (after it), and the trigger reaches
+        the session through the tool's twin and the CAN driver on a virtual bus.
+        """
         from teach.sim.arm import ArmModel, simulate_arm
         from teach.sim.imu_model import ImuErrorModel, mtw_signals
         from teach.sim.takes import simulate_table_task
@@ -261,15 +368,18 @@ class SimulatedCell:
                 )
             )
         trigger = sim.trigger
-        for k in range(trigger.t.size):
-            samples.append(
-                Sample(
-                    float(trigger.t[k]), "trigger", (float(trigger.t[k]), int(trigger.pressed[k]))
-                )
-            )
+        changes = list(zip(trigger.t.tolist(), trigger.pressed.tolist(), strict=True))
+        duration = float(sim.demo.duration)
+        if controls:
+            script = [*double_press(START_PRESS), *changes[1:], *double_press(duration + 0.5)]
+            changes = [(changes[0][0], changes[0][1]), *trigger_via_can(script, seed)]
+        for t_change, pressed in changes:
+            samples.append(Sample(float(t_change), "trigger", (float(t_change), int(pressed))))
         samples.sort(key=lambda s: s.t)
         meta = {"task": task, "seed": seed, "noise": noise, "sensors": "simulated cell"}
-        return cls(tuple(samples), float(motion.calibration_start), float(sim.demo.duration), meta)
+        if controls:
+            meta["trigger"] = "tool twin -> CAN (virtual bus) -> CAN trigger driver"
+        return cls(tuple(samples), float(motion.calibration_start), duration, meta)
 
     def stream(self, speed: float = 1.0) -> Iterator[Sample]:
         """The samples paced in real time (``speed`` × faster)."""
@@ -280,6 +390,46 @@ class SimulatedCell:
             if delay > 0:
                 time.sleep(delay)
             yield sample
+
+
+START_PRESS = -1.0  # s of take time: the scripted operator's double press to start
+PRESS_HOLD = 0.12  # s, each press of a double press
+PRESS_GAP = 0.3  # s, from the first press of a double press to the second
+_can_channels = itertools.count()
+
+
+def double_press(t: float) -> list[tuple[float, bool]]:
+    """Trigger changes of a double press starting at ``t``."""
+    return [(t, True), (t + PRESS_HOLD, False), (t + PRESS_GAP, True),
+            (t + PRESS_GAP + PRESS_HOLD, False)]  # fmt: skip
+
+
+def trigger_via_can(script: Sequence[tuple[float, bool]], seed: int) -> list[tuple[float, bool]]:
+    """The trigger changes the session gets from the tool.
+
+    The tool's twin sends ``script`` (with contact bounce) as CAN frames on a virtual bus;
+    the CAN trigger driver debounces them.
+    """
+    from drivers.trigger.can_bus import CanTrigger
+    from drivers.trigger.config_trigger import TriggerConfig
+    from drivers.trigger.twin import CanToolTwin, switch_samples
+
+    # The twin's board clock starts at 0: shift the script to positive times and back.
+    shift = 1.0 - min((t for t, _ in script), default=0.0)
+    shifted = [(t + shift, p) for t, p in script]
+    config = TriggerConfig()
+    can_cfg = dataclasses.replace(
+        config.can, interface="virtual", channel=f"session-cell-{os.getpid()}-{next(_can_channels)}"
+    )
+    config = dataclasses.replace(config, backend="can", can=can_cfg)
+    end = max((t for t, _ in shifted), default=0.0) + 0.5
+    with (
+        CanTrigger(config) as trigger,
+        CanToolTwin(can_cfg, switch_samples(shifted, end, seed=seed)) as tool,
+    ):
+        tool.start()
+        events = list(trigger.events(idle_timeout=0.3))
+    return [(round(e.t - shift, 4), e.pressed) for e in events]
 
 
 # ------------------------------------------------------------------------------ recorder
@@ -311,6 +461,14 @@ class Recorder:
         """Flush and close every stream."""
         for writer in self.writers.values():
             writer.close()
+
+    def restart(self) -> None:
+        """Drop what was recorded (a redo): every stream back to its header."""
+        for writer in self.writers.values():
+            writer.restart()
+        for health in self.health.values():
+            health.received = health.dropped = 0
+            health.last_t = float("nan")
 
     def __enter__(self) -> Recorder:
         return self

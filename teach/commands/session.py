@@ -6,9 +6,13 @@ The raw streams are written crash-safe while they arrive (:mod:`teach.session`);
 take is then recomputed from them (:mod:`teach.reprocess`), planned, and — after
 confirmation — replayed on the mock Sawyer. Ctrl-C in any state ends with data kept.
 
-On a terminal, Enter starts the recording (q quits) and after the take the operator
-keeps or discards it; without a terminal nothing is asked (the take is kept, the
-replay runs only with ``--yes``).
+The operator drives it from the tool: a double press of the trigger (two presses within
+``session.double_press_window``) starts the recording when armed and ends it; in between
+the trigger is the pinch. On a terminal, the keyboard — read from the terminal itself
+(``/dev/tty``, or ``--tty``), so it works headless and over ssh — does the same: Enter
+starts/stops, q quits; after the take the operator keeps (k), redoes (r) or discards (d)
+it. Without a terminal nothing is asked (the take is kept, the replay runs only with
+``--yes``). The scripted operator of ``--sim`` double presses before and after the task.
 
 Only the simulated cell (``--sim``) is wired: the camera has no driver yet, and the
 session does not start without a camera (``--force`` does not help without a driver).
@@ -33,9 +37,10 @@ from teach import __version__, rerun_log, session
 from teach.cli import add_config_arguments, main
 from teach.commands.demo import replay
 from teach.config import load_config
+from teach.config_session import SessionConfig
 from teach.errors import TeachError
 from teach.reprocess import reprocess
-from teach.session import Recorder, SimulatedCell, State, StateMachine
+from teach.session import DoublePress, Keyboard, Recorder, SimulatedCell, State, StateMachine
 
 HELP = "record a take through the session state machine (only --sim is wired yet)"
 
@@ -52,18 +57,80 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--take-id", help="take folder name (default: date and time)")
     parser.add_argument("--yes", action="store_true", help="replay on the mock without asking")
     parser.add_argument("--force", action="store_true", help="record despite a failed check")
+    parser.add_argument(
+        "--tty", help="terminal to read the keyboard from (default: this process's /dev/tty)"
+    )
     add_config_arguments(parser)
 
 
-def _ask(console: Console, prompt: str, interactive: bool, default: str) -> str:
-    """A one-key answer read from the terminal itself; ``default`` when not interactive."""
-    if not interactive:
+def _ask(console: Console, prompt: str, keyboard: Keyboard | None, default: str) -> str:
+    """A one-key answer read from the terminal itself; ``default`` without one."""
+    if keyboard is None:
         return default
     console.print(prompt, end="")
-    try:
-        return sys.stdin.readline().strip().lower() or default
-    except EOFError:
-        return default
+    key = keyboard.key(timeout=None)
+    console.print(key or "")
+    return default if key in (None, "enter") else key
+
+
+def open_keyboard(args: argparse.Namespace, console: Console) -> Keyboard | None:
+    """``--tty``, else the controlling terminal when the session runs on one."""
+    if args.tty:
+        try:
+            return Keyboard(args.tty)
+        except OSError as err:
+            raise TeachError(f"--tty {args.tty}: {err.strerror}") from None
+    if sys.stdin.isatty() and console.is_terminal:
+        return Keyboard.of_terminal()
+    return None
+
+
+def record_attempt(
+    cell: SimulatedCell,
+    machine: StateMachine,
+    recorder: Recorder,
+    controls: DoublePress,
+    keyboard: Keyboard | None,
+    live: Live | None,
+    speed: float,
+) -> tuple[float, float] | None:
+    """Stream the cell until the operator ends the recording; its (start, stop) take times.
+
+    None when the operator quits (q) before the recording ends; a recording the stream
+    ends before the operator does stops at the last sample.
+    """
+    calibration_end = cell.calibration_start + 2.0
+    start: float | None = None
+    last_view = 0.0
+    t = cell.samples[0].t
+    for sample in cell.stream(speed):
+        t = sample.t
+        if machine.state is State.CALIBRATION and t >= calibration_end:
+            machine.go(State.ARMED, "double press or Enter to record", take_t=t)
+        recorder.write(sample)
+        key = keyboard.key() if keyboard is not None else None
+        if key == "q":
+            return None
+        double = sample.stream == "trigger" and controls.feed(t, bool(sample.row[1]))
+        if machine.state is State.ARMED and (double or key == "enter"):
+            start = t
+            how = "double press" if double else "Enter"
+            machine.go(State.RECORDING, f"{how}: recording", take_t=t)
+        elif machine.state is State.RECORDING and (double or key == "enter"):
+            # A double press ends the take at its first press (that press is no pinch).
+            stop = controls.last_first if double and controls.last_first is not None else t
+            machine.note(f"{'double press' if double else 'Enter'}: stop", take_t=stop)
+            assert start is not None
+            return start, stop
+        now = time.monotonic()
+        if live is not None and now - last_view > 0.25:
+            live.update(status_view(machine, recorder, t), refresh=True)
+            last_view = now
+    if start is None:
+        machine.note("the stream ended before the recording started", take_t=t)
+        return None
+    machine.note("the stream ended: stop", take_t=t)
+    return start, t
 
 
 def status_view(machine: StateMachine, recorder: Recorder, take_t: float) -> Group:
@@ -115,14 +182,14 @@ def run(args: argparse.Namespace) -> int:
         )
     if not args.speed > 0:
         raise TeachError(f"--speed must be > 0, got {args.speed}")
-    interactive = sys.stdin.isatty() and console.is_terminal
     take_id = args.take_id or datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
     folder: Path = args.logs / take_id
     if folder.exists():
         raise TeachError(f"{folder}: a take of this id exists already")
+    config = load_config(args.config, args.overrides)
+    keyboard = open_keyboard(args, console)
     (folder / session.RAW).mkdir(parents=True)
     machine = StateMachine(folder)
-    config = load_config(args.config, args.overrides)
     cell = SimulatedCell.table_task(args.task, args.seed)
     session.write_take_json(
         folder,
@@ -138,34 +205,44 @@ def run(args: argparse.Namespace) -> int:
         },
     )
     recorder = Recorder(folder)
+    settings: SessionConfig = config.section("session")
     try:
         machine.go(State.HEALTH_CHECK)
         health_check(cell, console, args.force)
         machine.go(State.CALIBRATION, "hold the still pose", take_t=cell.calibration_start)
-        if _ask(console, "Enter: start (q: quit) ", interactive, "") == "q":
+        if _ask(console, "Enter: calibrate, hold the still pose (q: quit) ", keyboard, "") == "q":
             machine.go(State.DONE, "quit before recording")
             return 0
-        calibration_end = cell.calibration_start + 2.0
-        stream_t0 = cell.samples[0].t
-        session.write_take_json(folder, {"stream_start_wall": time.time(), "stream_t0": stream_t0})
-        last_view = 0.0
-        live = Live(console=console, auto_refresh=False, transient=not interactive)
-        with live:
-            for sample in cell.stream(args.speed):
-                if machine.state is State.CALIBRATION and sample.t >= calibration_end:
-                    machine.go(State.ARMED, take_t=sample.t)
-                if machine.state is State.ARMED and sample.t >= 0.0:
-                    machine.go(
-                        State.RECORDING, "the operator starts the demonstration", take_t=sample.t
-                    )
-                recorder.write(sample)
-                now = time.monotonic()
-                if interactive and now - last_view > 0.25:
-                    live.update(status_view(machine, recorder, sample.t), refresh=True)
-                    last_view = now
+        attempt = 0
+        while True:
+            attempt += 1
+            stream_t0 = cell.samples[0].t
+            session.write_take_json(
+                folder, {"stream_start_wall": time.time(), "stream_t0": stream_t0}
+            )
+            controls = DoublePress(settings.double_press_window)
+            live = Live(console=console, auto_refresh=False, transient=keyboard is None)
+            with live:
+                window = record_attempt(
+                    cell, machine, recorder, controls, keyboard,
+                    live if keyboard is not None else None, args.speed,
+                )  # fmt: skip
+            console.print(status_view(machine, recorder, cell.samples[-1].t))
+            if window is None:
+                recorder.close()
+                machine.go(State.DONE, "quit; raw data kept")
+                return 0
+            session.write_take_json(
+                folder, {"recording_start": window[0], "recording_stop": window[1],
+                         "attempts": attempt}
+            )  # fmt: skip
+            answer = _ask(console, "k: keep, r: redo, d: discard [k] ", keyboard, "k")
+            if answer == "r":
+                recorder.restart()
+                machine.go(State.ARMED, f"redo (attempt {attempt + 1}); the take so far dropped")
+                continue
+            break
         recorder.close()
-        console.print(status_view(machine, recorder, cell.samples[-1].t))
-        answer = _ask(console, "k: keep, d: discard [k] ", interactive, "k")
         if answer == "d":
             machine.go(State.DONE, "take discarded")
             shutil.rmtree(folder)
@@ -180,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
             return 1
         rrd = folder / rerun_log.RECORDING_FILE
         console.print(f"review: `teach view {folder}` ({rrd})")
-        do_replay = args.yes or _ask(console, "replay on the mock? [y/N] ", interactive, "n") == "y"
+        do_replay = args.yes or _ask(console, "replay on the mock? [y/N] ", keyboard, "n") == "y"
         if not do_replay:
             machine.go(State.DONE, "replay skipped")
             rerun_log.write_take_recording(folder)
@@ -201,3 +278,5 @@ def run(args: argparse.Namespace) -> int:
         return 130
     finally:
         recorder.close()
+        if keyboard is not None:
+            keyboard.close()

@@ -7,18 +7,21 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from teach import rerun_log, session
 from teach import take as take_io
 from teach.cli import main
 from teach.errors import TakeError, TeachError
 from teach.reprocess import reprocess
-from teach.session import RawWriter, SimulatedCell, State, StateMachine
+from teach.session import DoublePress, RawWriter, SimulatedCell, State, StateMachine
 
 SPEED = 4.0  # simulated time runs 4x faster in the kill test
 KILL_AT = 22.0  # s of take time: after the first cube's move, before the end (28.5 s)
@@ -135,3 +138,115 @@ def test_takes_lists_and_deletes(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert folder.is_dir()
     assert main(["takes", "--logs", str(tmp_path), "--delete", "t1", "--yes"]) == 0
     assert not folder.exists()
+
+
+# ------------------------------------------------------------------------------ operator controls
+def test_a_double_press_is_two_presses_within_the_window() -> None:
+    controls = DoublePress(0.6)
+    changes = [
+        (1.0, True),
+        (1.1, False),
+        (1.4, True),
+        (1.5, False),  # double press
+        (3.0, True),
+        (4.0, False),
+        (4.7, True),
+        (5.0, False),  # pinch, press 1.7 s later
+        (6.0, True),
+        (6.1, False),
+        (6.2, True),
+        (6.3, False),
+        (6.4, True),
+    ]  # triple
+    fired = [t for t, pressed in changes if controls.feed(t, pressed)]  # fmt: skip
+    assert fired == [1.4, 6.2]
+    assert controls.last_first == 6.0
+    with pytest.raises(ValueError, match="window"):
+        DoublePress(0.0)
+
+
+@given(st.lists(st.floats(0.61, 5.0), min_size=1, max_size=20))
+def test_presses_further_apart_than_the_window_never_make_a_double_press(
+    gaps: list[float],
+) -> None:
+    controls = DoublePress(0.6)
+    t = 0.0
+    for gap in gaps:
+        assert not controls.feed(t, True)
+        assert not controls.feed(t + 0.05, False)
+        t += gap
+
+
+def test_double_presses_through_the_tool_twin_and_the_can_driver() -> None:
+    """CAN frames with contact bounce on the virtual bus, debounced by the CAN driver."""
+    script = [*session.double_press(1.0), (3.0, True), (5.0, False),
+              (6.0, True), (6.4, False), *session.double_press(9.0)]  # fmt: skip
+    changes = session.trigger_via_can(script, seed=4)
+    # Bounce never shows: exactly the scripted changes, at the first edge of each burst.
+    assert [p for _, p in changes] == [p for _, p in script]
+    np.testing.assert_allclose([t for t, _ in changes], [t for t, _ in script], atol=1e-6)
+    controls = DoublePress(0.6)
+    fired = [t for t, pressed in changes if controls.feed(t, pressed)]
+    assert fired == pytest.approx([1.0 + session.PRESS_GAP, 9.0 + session.PRESS_GAP])
+    assert controls.last_first == pytest.approx(9.0)
+
+
+def test_the_operator_starts_and_ends_the_recording_with_double_presses(tmp_path: Path) -> None:
+    folder = tmp_path / "take"
+    status = main(["session", "--sim", "--speed", "50", "--logs", str(tmp_path),
+                   "--take-id", "take"])  # fmt: skip
+    assert status == 0
+    lines = (folder / session.SESSION_FILE).read_text().splitlines()
+    entries = [json.loads(line) for line in lines if line]
+    started = next(e for e in entries if e["state"] == "recording" and "text" in e)
+    assert started["text"] == "double press: recording"
+    assert started["take_t"] == pytest.approx(session.START_PRESS + session.PRESS_GAP)
+    meta = session.read_take_json(folder)
+    cell = SimulatedCell.table_task(3, 0)
+    assert meta["recording_stop"] == pytest.approx(cell.duration + 0.5)  # its first press
+    # The take's trigger is the pinch only: released at 0, two picks and two places.
+    trigger = take_io.read_trigger(folder)
+    assert trigger is not None
+    assert trigger.pressed.tolist() == [False, True, False, True, False]
+    assert trigger.t[1] > 0.0 and trigger.t[-1] < cell.duration
+
+
+def test_redo_from_the_keyboard_drops_the_first_attempt(tmp_path: Path) -> None:
+    """The keyboard is a terminal (a pty here): Enter, then r after the first take, k."""
+    folder = tmp_path / "take"
+    master, slave = os.openpty()
+    stops = threading.Event()
+
+    def operator() -> None:
+        os.write(master, b"\n")  # calibrate
+        seen = 0
+        deadline = time.monotonic() + 60
+        while seen < 2 and time.monotonic() < deadline and not stops.is_set():
+            path = folder / session.SESSION_FILE
+            text = path.read_text() if path.is_file() else ""
+            n = text.count(": stop")
+            if n > seen:
+                os.write(master, b"r" if n == 1 else b"kn")  # redo; keep, no replay
+                seen = n
+            time.sleep(0.02)
+        if seen < 2:
+            os.write(master, b"qqqq")  # the session is stuck at a prompt: let it end
+
+    thread = threading.Thread(target=operator, daemon=True)
+    thread.start()
+    try:
+        status = main(["session", "--sim", "--speed", "50", "--logs", str(tmp_path),
+                       "--take-id", "take", "--tty", os.ttyname(slave)])  # fmt: skip
+    finally:
+        stops.set()
+        thread.join()
+        os.close(master)
+        os.close(slave)
+    assert status == 0
+    text = (folder / session.SESSION_FILE).read_text()
+    assert "redo (attempt 2)" in text and text.count(": stop") == 2
+    assert session.read_take_json(folder)["attempts"] == 2
+    cell = SimulatedCell.table_task(3, 0)
+    rows = session.read_raw_csv(folder / session.IMU_FILE, session.IMU_COLUMNS)
+    assert len(rows) == sum(1 for s in cell.samples if s.stream == "imu")  # one attempt only
+    assert (folder / take_io.CORRECTED_FILE).is_file()
