@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-SOURCES = ("opencv", "twin")
+SOURCES = ("opencv", "twin", "ros")  # "ros": the robot's image topic, wired in teach/
 
 # The Sawyer wrist camera looking straight down: optical z = base -z, x = base -y.
 DOWN_QUAT_WXYZ = (0.0, math.sqrt(0.5), -math.sqrt(0.5), 0.0)
@@ -49,7 +49,7 @@ class CameraToBase:
 class CameraConfig:
     """Frame source, intrinsics, markers and camera pose."""
 
-    source: Literal["opencv", "twin"] = "opencv"
+    source: Literal["opencv", "twin", "ros"] = "opencv"
     device: str = "0"  # cv2.VideoCapture: device index, file or URL
     rate: float = 15.0  # frames/s requested (the paper's camera ran at ~10)
     intrinsics: str = ""  # OpenCV calibration YAML; "" = the Sawyer wrist camera's model

@@ -14,8 +14,8 @@ starts/stops, q quits; after the take the operator keeps (k), redoes (r) or disc
 it. Without a terminal nothing is asked (the take is kept, the replay runs only with
 ``--yes``). The scripted operator of ``--sim`` double presses before and after the task.
 
-Only the simulated cell (``--sim``) is wired: the camera has no driver yet, and the
-session does not start without a camera (``--force`` does not help without a driver).
+Only the simulated cell (``--sim``) is wired: the drivers exist (the camera's frame
+sources in :mod:`teach.camera_sources`), but the session does not stream them yet.
 """
 
 from __future__ import annotations
@@ -177,8 +177,9 @@ def run(args: argparse.Namespace) -> int:
     console = Console()
     if not args.sim:
         raise TeachError(
-            "hardware session: the camera has no driver yet (drivers/camera is empty); "
-            "run `teach session --sim` for the simulated cell"
+            "hardware session: the drivers (IMU, trigger, camera: camera.source opencv or "
+            "ros) are not wired into the session yet; run `teach session --sim` for the "
+            "simulated cell"
         )
     if not args.speed > 0:
         raise TeachError(f"--speed must be > 0, got {args.speed}")

@@ -487,3 +487,31 @@ def test_wrist_camera_frames_arrive_with_their_intrinsics(
     np.testing.assert_allclose(corners[0][0][0], [300, 180], atol=1.0)
     assert {"kind": "camera_streaming", "on": True}.items() <= report["events"][0].items()
     assert report["camera_frames"] >= 2
+
+
+def test_wrist_camera_through_the_camera_drivers_frame_source(
+    ros_master: Master, emulator: Callable[..., Emulator]
+) -> None:
+    """``camera.source = "ros"``: the ROS topic behind the drivers' FrameSource (teach wires it)."""
+    from drivers.camera.aruco import CubeMarkerDetector
+    from drivers.camera.intrinsics import Intrinsics
+    from teach.camera_sources import RosFrameSource, make_frame_source
+
+    em = emulator()
+    config = load_config(overrides=["camera.source=ros"])
+    sawyer = SawyerConfig(
+        network=SawyerNetworkConfig(master_uri=ros_master.uri, ros_ip="127.0.0.1")
+    )
+    source = make_frame_source(config.section("camera"), sawyer)
+    assert isinstance(source, RosFrameSource)
+    with source:
+        frames = [source.read(), source.read()]
+    em.stop()
+    assert not source.is_connected
+    first, second = frames
+    assert first is not None and second is not None and second.t > first.t
+    assert first.image.shape == (480, 752) and first.image.dtype == np.uint8
+    detector = CubeMarkerDetector(config.section("camera").aruco, Intrinsics.sawyer_hand_camera())
+    found = detector.detect(first.image)
+    assert [d.marker_id for d in found] == [26]
+    np.testing.assert_allclose(found[0].corners[0], [300, 180], atol=1.0)
