@@ -106,7 +106,7 @@ def blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(expanded=True, timeline=TAKE_TIME),
+        rrb.TimePanel(expanded=True, timeline=TAKE_TIME, play_state="following"),
         collapse_panels=True,
     )
 
