@@ -5,6 +5,14 @@
 ``recording_stop``); ``raw/objects.csv`` → ``objects.csv``; ``raw/trigger.csv`` →
 ``trigger.csv`` (the pinch changes inside the same window); then ``teach correct`` and the
 rerun view. A take cut short by a crash is processed as far as its raw streams go.
+
+A take recorded through the drivers' twins (``teach demo``) has the wire formats in
+``raw/`` instead: ``imu.xbus`` is decoded by the drivers' replay backend
+(:mod:`teach.imu_raw`) and ``trigger.asc`` (python-can's log of the tool's frames) is
+debounced again by the trigger driver's :class:`~drivers.trigger.debounce.Debouncer`,
+both with the current config; ``objects.csv`` is kept as the tracker wrote it (the
+marker corners of ``raw/detections.csv`` are the record of the camera, but turning them
+into cube poses is the camera driver's code, which takes images).
 """
 
 from __future__ import annotations
@@ -14,13 +22,69 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.inertial import InertialParams, estimate
+from drivers.trigger.config_trigger import TriggerConfig
+from pipeline.inertial import SEGMENTS, InertialParams, SegmentSignals, estimate
 from pipeline.types import HandTrajectory, ObjectObservations, TriggerSignal
-from teach import rerun_log, session
+from teach import imu_raw, rerun_log, session
 from teach import take as take_io
 from teach.cli import main
 from teach.config import load_config
 from teach.errors import TakeError
+
+TRIGGER_LOG = "raw/trigger.asc"
+
+
+def trigger_from_can_log(path: Path, config: TriggerConfig) -> TriggerSignal:
+    """The tool's CAN frames of ``raw/trigger.asc`` debounced again (released at 0)."""
+    import can
+
+    from drivers.trigger.can_bus import state_of
+    from drivers.trigger.debounce import Debouncer
+
+    debouncer = Debouncer(config.debounce)
+    events = []
+    try:
+        for message in can.LogReader(str(path)):
+            state = state_of(message, config.can)
+            if state is not None and (event := debouncer.update(message.timestamp, state)):
+                events.append(event)
+    except (OSError, ValueError) as err:
+        raise TakeError(path, f"not a CAN log: {err}") from None
+    if (last := debouncer.flush()) is not None:
+        events.append(last)
+    t = np.array([0.0] + [e.t for e in events if e.t > 0.0])
+    pressed = np.array([False] + [e.pressed for e in events if e.t > 0.0], dtype=bool)
+    return TriggerSignal(t=t, pressed=pressed)
+
+
+def rebuild_from_twin_raw(
+    folder: Path, params: InertialParams, trigger_config: TriggerConfig
+) -> dict[str, int]:
+    """hand.csv from ``raw/imu.xbus``, trigger.csv from ``raw/trigger.asc``; rows of each."""
+    path = folder / imu_raw.XBUS_FILE
+    series = imu_raw.read_imu_xbus(folder, params)
+    assert series is not None
+    missing = [s for s in SEGMENTS if s not in series]
+    if missing:
+        raise TakeError(path, f"no samples of segment(s) {', '.join(missing)}")
+    signals = {s: SegmentSignals(series[s].t, series[s].acc, series[s].gyr) for s in SEGMENTS}
+    clock = imu_raw.read_clock(folder)
+    try:
+        result = estimate(signals, params, calibration_start=clock.calibration_start)
+    except ValueError as err:
+        raise TakeError(path, f"inertial estimate: {err}") from None
+    keep = result.t >= 0.0
+    hand = HandTrajectory(t=result.t[keep], p=result.tip[keep])
+    if hand.t.size < 2:
+        raise TakeError(path, "no IMU samples after the take's start")
+    take_io.write_hand(folder, hand)
+    if not (folder / TRIGGER_LOG).is_file():
+        raise TakeError(folder / TRIGGER_LOG, "file not found (the tool's CAN frames)")
+    trigger = trigger_from_can_log(folder / TRIGGER_LOG, trigger_config)
+    take_io.write_trigger(folder, trigger)
+    objects = take_io.read_objects(folder)  # kept: see the module docstring
+    return {"imu": sum(s.t.size for s in series.values()), "hand": hand.t.size,
+            "objects": int(objects.t.size), "trigger": trigger.t.size}  # fmt: skip
 
 
 def rebuild_take_files(folder: Path, params: InertialParams) -> dict[str, int]:
@@ -69,8 +133,12 @@ def reprocess(
     """Raw streams → take files → ``teach correct`` → ``recording.rrd``."""
     if not (folder / session.RAW).is_dir():
         raise TakeError(folder / session.RAW, "no raw streams to reprocess")
-    params: InertialParams = load_config(config, overrides).section("inertial")
-    counts = rebuild_take_files(folder, params)
+    loaded = load_config(config, overrides)
+    params: InertialParams = loaded.section("inertial")
+    if not (folder / session.IMU_FILE).is_file() and (folder / imu_raw.XBUS_FILE).is_file():
+        counts = rebuild_from_twin_raw(folder, params, loaded.section("trigger"))
+    else:
+        counts = rebuild_take_files(folder, params)
     config_args = [*(["--config", config] if config else []),
                    *[a for o in overrides for a in ("--set", o)]]  # fmt: skip
     if main(["correct", str(folder), *config_args]) != 0:

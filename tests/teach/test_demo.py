@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rerun as rr
 
 from teach import rerun_log
 from teach import take as take_io
 from teach.cli import main
+from teach.reprocess import reprocess
 
 
 @pytest.fixture(scope="module")
@@ -73,3 +76,24 @@ def test_the_demo_replaces_its_own_take_but_nothing_else(
     assert main(["demo", "--logs", str(tmp_path)]) == 2
     assert "not a `teach demo` take" in capsys.readouterr().err
     assert (tmp_path / "demo-task3-seed0" / "hand.csv").read_text() == "t,x,y,z\n"
+
+
+def test_reprocess_recomputes_the_twin_take_from_its_wire_formats(
+    demo_run: tuple[int, Path], tmp_path: Path
+) -> None:
+    """raw/imu.xbus and raw/trigger.asc alone give back the take's hand.csv and trigger.csv."""
+    _, recorded = demo_run
+    folder = tmp_path / "take"
+    shutil.copytree(recorded, folder)
+    for name in ("hand.csv", "trigger.csv", "corrected.csv", rerun_log.RECORDING_FILE):
+        (folder / name).unlink()
+    counts = reprocess(folder)
+    hand, again = take_io.read_hand(recorded), take_io.read_hand(folder)
+    np.testing.assert_array_equal(again.t, hand.t)
+    np.testing.assert_allclose(again.p, hand.p, atol=1e-9)
+    trigger, trigger_again = take_io.read_trigger(recorded), take_io.read_trigger(folder)
+    assert trigger is not None and trigger_again is not None
+    np.testing.assert_array_equal(trigger_again.t, trigger.t)
+    np.testing.assert_array_equal(trigger_again.pressed, trigger.pressed)
+    assert counts["hand"] == hand.t.size and counts["trigger"] == trigger.t.size
+    assert (folder / "corrected.csv").is_file() and (folder / rerun_log.RECORDING_FILE).is_file()
