@@ -37,3 +37,13 @@ def test_html_report_from_the_files_teach_correct_wrote(take_dir, capsys):
 def test_a_report_must_be_png_or_html(take_dir, capsys):
     assert main(["report", str(take_dir), "--out", str(take_dir / "report.pdf")]) == 2
     assert "must be a .png or .html" in capsys.readouterr().err
+
+
+def test_a_malformed_correction_file_is_one_clear_error(tmp_path, capsys):
+    write_take(tmp_path, simulate_table_task(1, 0))
+    (tmp_path / "corrected.csv").write_text("t,x,y,z\n0,0,0,0\n1,0,0,0\n")
+    (tmp_path / "correction.json").write_text('{"hand_pois": []}')
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "correction.json" in err and "missing or malformed field" in err
+    assert not (tmp_path / "report.png").exists()
