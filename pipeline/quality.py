@@ -20,7 +20,8 @@ Checks, each giving a reason:
   way: the heading drifts.
 - **ambiguous assignment** — another cube the camera allows for the same event, of the
   same type and in time, lies within ``ambiguity_margin`` of the chosen one's distance
-  from the predicted hand position (``review``).
+  from the predicted hand position; or a press is paired with a place, a release with a
+  pick (``review``).
 - **poor registration** — no pair, fewer than ``min_paired_share`` of the events paired,
   (``redo``). Each pair's leave-one-out residual under its neighbours' local heading +
   offset model is reported (not judged: across a long idle the heading drifts).
@@ -369,6 +370,17 @@ def assess(
                 f"camera allows is within {margin * 1000:.0f} mm of the same distance"
             )
             flags.add("ambiguous assignment")
+        if trigger is not None and pair_kind[k] in ("pick", "place"):
+            change_t, pressed = trigger.changes()
+            poi = H[pair.hand_index]
+            inside = pressed[(change_t >= poi.s) & (change_t <= poi.e)]
+            if inside.size == 1 and ("pick" if inside[0] else "place") != pair_kind[k]:
+                reasons.append(
+                    f"ambiguous assignment: the {_name('pick' if inside[0] else 'place')} at "
+                    f"t={pair_t[k]:.2f} s is paired with a {pair_kind[k]} of cube "
+                    f"{correction.object_pois[pair.object_index].object_id}"
+                )
+                flags.add("ambiguous assignment")
 
     poor = []
     if not correction.pairs:

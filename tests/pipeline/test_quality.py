@@ -102,3 +102,17 @@ def test_paper_mode_corrections_can_be_assessed():
     assert quality.verdict in ("ok", "review", "redo")
     assert len(quality.events) == len(sim.demo.events)
     np.testing.assert_equal(len(quality.pairs), len(correction.pairs))
+
+
+def test_a_press_paired_with_a_place_is_flagged(take):
+    sim, correction = take
+    pairs = list(correction.pairs)
+    first = pairs[0]
+    assert correction.object_kinds[first.object_index] == "pick"
+    place = correction.object_kinds.index("place")
+    pairs[0] = Pair(first.hand_index, place, 0.0)
+    quality = assess(
+        dataclasses.replace(correction, pairs=pairs), sim.hand, sim.objects, sim.trigger
+    )
+    assert quality.flagged
+    assert any("press at" in r and "paired with a place" in r for r in quality.reasons)
