@@ -59,7 +59,7 @@ class HandPoiParams:
 class PipelineParams:
     """Every parameter of the correction (section III)."""
 
-    mode: str = "paper"
+    mode: str = "robust"
     t_limit: float = 0.5  # s
     d_limit: float = 0.055  # m
     k_d: float = 3.0  # scaled units

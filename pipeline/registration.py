@@ -86,9 +86,10 @@ def register(
     headings = np.linspace(-heading_span, heading_span, starts) if starts > 1 else np.zeros(1)
     candidates = [np.array([theta, 0.0, 0.0, 0.0]) for theta in headings[: max(0, starts)]]
     if initial is not None:
-        shift = initial.T + rz(initial.theta) @ c - c
-        if abs(initial.theta) <= heading_span and np.all(np.abs(shift) <= max_shift):
-            candidates.append(np.concatenate([[initial.theta], shift]))
+        # The same transform about this set's centroid, clipped into the bounds.
+        shift = np.clip(initial.T + rz(initial.theta) @ c - c, -max_shift, max_shift)
+        theta0 = float(np.clip(initial.theta, -heading_span, heading_span))
+        candidates.append(np.concatenate([[theta0], shift]))
     bounds = [(-heading_span, heading_span)] + [(-max_shift, max_shift)] * 3
     best: Registration | None = None
     for x0 in candidates:

@@ -112,6 +112,7 @@ def fit_local(
     neighbours: int,
     scale: float,
     fallback: HeadingOffset,
+    pivot: FloatArray | None = None,
 ) -> LocalModel:
     """Local heading + offset models at each pair, and the residual knots.
 
@@ -121,9 +122,11 @@ def fit_local(
     spans : the pairs' hand POI still spans (s, e), over which ``ε`` is held.
     neighbours : pairs (nearest in time, itself included) each local model is fitted to.
     scale : m, Cauchy width of the robust fits. fallback : the model with fewer than two pairs.
+    pivot : the point the local models are expressed about (default: the mean of ``H``).
     """
     n = H.shape[0]
-    pivot = H.mean(axis=0) if n else np.zeros(3)
+    if pivot is None:
+        pivot = H.mean(axis=0) if n else np.zeros(3)
     if n == 0:
         empty = np.zeros(0)
         return LocalModel(pivot, empty, empty, np.zeros((0, 3)), empty, np.zeros((0, 3)))

@@ -74,6 +74,7 @@ def _local_model(
     H: FloatArray,
     Ob: FloatArray,
     rp: RobustParams,
+    pivot: FloatArray | None = None,
 ) -> LocalModel:
     """The local model (:mod:`pipeline.robust.local`) of a set of pairs."""
     a_idx = [a for a, _ in pairs]
@@ -86,6 +87,7 @@ def _local_model(
         neighbours=rp.local_pairs,
         scale=rp.kernel_width,
         fallback=model,
+        pivot=pivot,
     )
 
 
@@ -108,10 +110,19 @@ def _leave_one_out(
         return predicted
     full = _local_model(events, eligible, pairs, model, H, Ob, rp)
     paired = {a for a, _ in pairs}
+    # The local model at time t depends only on the knots around t and their nearest
+    # ``local_pairs`` pairs, so each leave-one-out model is fitted to the pairs nearest in
+    # time (about the pivot of all the others, as the full fit would): the same
+    # prediction at t, in linear rather than quadratic time over a long take.
+    window = 4 * max(2, rp.local_pairs) + 4
+    pair_times = np.array([times[a] for a, _ in pairs])
+    pair_sum = H[[a for a, _ in pairs]].sum(axis=0)
     for a in range(H.shape[0]):
         if a in paired:
-            others = [pair for pair in pairs if pair[0] != a]
-            local = _local_model(events, eligible, others, model, H, Ob, rp)
+            nearest = np.argsort(np.abs(pair_times - times[a]), kind="stable")
+            others = [pairs[k] for k in nearest if pairs[k][0] != a][:window]
+            pivot = (pair_sum - H[a]) / (len(pairs) - 1)
+            local = _local_model(events, eligible, others, model, H, Ob, rp, pivot)
         else:
             local = full
         predicted[a] = local.apply(H[a : a + 1], times[a : a + 1])[0]
@@ -182,7 +193,8 @@ def correct_robust(
     Raises
     ------
     PipelineInputError
-        When the hand trajectory has fewer than two samples or there are no detections.
+        When the hand trajectory has fewer than two samples, there are no detections, no
+        cube was seen to move, no hand POI was found, or nothing could be paired.
     """
     if hand.t.shape[0] < 2:
         raise PipelineInputError("hand trajectory: fewer than two samples")
@@ -194,17 +206,18 @@ def correct_robust(
     tracking = track_rests(objects, rp, float(hand.t[-1]))
     object_events = tracking.events
     eligible = [i for i, ev in enumerate(events) if ev.anchored or not anchored]
+    # Nothing to correct with is an error, not a "corrected" copy of the raw trajectory.
     if not object_events:
-        warnings.append("no cube was seen to move: the trajectory is left uncorrected")
+        raise PipelineInputError(
+            "object observations: fewer than two POIs (no cube was seen to rest in two places)"
+        )
     if not eligible:
-        warnings.append("no hand POI found: the trajectory is left uncorrected")
-    pairs: list[tuple[int, int]] = []
-    model = HeadingOffset(0.0, np.zeros(3))
-    score = 0.0
-    if object_events and eligible:
-        pairs, model, score = pair_events(events, eligible, object_events, rp)
-    if object_events and eligible and not pairs:
-        warnings.append("no hand POI could be paired with a camera event: left uncorrected")
+        raise PipelineInputError("hand trajectory: fewer than two POIs (no pause or trigger event)")
+    pairs, model, score = pair_events(events, eligible, object_events, rp)
+    if not pairs:
+        raise PipelineInputError(
+            "object observations: no camera event matches a hand event in space and time"
+        )
     if len(pairs) == 1:
         warnings.append("a single pair: heading not observable, offset corrected only")
 

@@ -8,9 +8,11 @@ from pathlib import Path
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 
 from pipeline import correct
 from pipeline.errors import PipelineInputError
+from pipeline.quality import assess
 from teach import take as take_io
 from teach.cli import add_config_arguments
 from teach.config import load_config
@@ -54,7 +56,9 @@ def run(args: argparse.Namespace) -> int:
             name = take_io.HAND_FILE if str(err).startswith("hand") else take_io.OBJECTS_FILE
             raise TakeError(folder / name, str(err)) from err
 
+    quality = assess(result, hand, objects, trigger)
     document = correction_json(result, params, trigger)
+    document["quality"] = quality.to_json()
     out: Path = args.out or folder
     corrected = np.column_stack([result.corrected.t, result.corrected.p])
     take_io.write_all_or_nothing(
@@ -77,6 +81,10 @@ def run(args: argparse.Namespace) -> int:
             f"{s['residual_median_m'] * 1000:.1f} mm, max {s['residual_max_m'] * 1000:.1f} mm"
         )
     for warning in result.warnings:
-        console.print(f"  [yellow]warning:[/yellow] {warning}")
+        console.print(f"  [yellow]warning:[/yellow] {escape(warning)}")
+    colour = {"ok": "green", "review": "yellow", "redo": "red"}.get(quality.verdict, "white")
+    console.print(f"  verdict: [bold {colour}]{quality.verdict}[/bold {colour}]")
+    for reason in quality.reasons:
+        console.print(f"    - {escape(reason)}")
     console.print(f"  wrote {out / take_io.CORRECTED_FILE} and {out / take_io.CORRECTION_FILE}")
     return 0

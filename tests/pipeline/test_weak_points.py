@@ -141,7 +141,7 @@ def test_wp4_short_and_long_takes():
     assert _success(long, ROBUST)[0]
 
 
-@pytest.mark.parametrize("seed", [1, 5])  # the paper mode fails on 3 of seeds 0–5
+@pytest.mark.parametrize("seed", [5])  # the paper mode fails on 1 of seeds 0–7
 def test_wp5_registration_loses_lock_when_the_hand_is_far_off(seed):
     sim = weak_point_take(5, seed)
     truth = truth_json(sim)

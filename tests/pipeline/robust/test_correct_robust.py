@@ -67,7 +67,7 @@ def test_bad_input_is_one_clear_error():
         correct(hand, objects, None, ROBUST)
 
 
-def test_no_moved_cube_leaves_the_trajectory_uncorrected_with_a_warning():
+def test_no_moved_cube_is_an_error_not_an_uncorrected_copy():
     t = np.arange(0, 10, 0.01)
     hand = HandTrajectory(t=t, p=np.column_stack([0.6 + 0 * t, 0 * t, 0.05 + 0 * t]))
     cam_t = np.arange(0, 10, 0.1)
@@ -75,8 +75,5 @@ def test_no_moved_cube_leaves_the_trajectory_uncorrected_with_a_warning():
         t=cam_t, ids=np.full(cam_t.size, 4), p=np.tile([0.6, 0.0, 0.015], (cam_t.size, 1))
     )
     trigger = TriggerSignal(t=np.array([0.0, 5.0]), pressed=np.array([False, True]))
-    correction = correct(hand, objects, trigger, ROBUST)
-    assert correction.pairs == []
-    assert correction.static_objects == [4]
-    assert any("no cube was seen to move" in w for w in correction.warnings)
-    np.testing.assert_array_equal(correction.corrected.p, hand.p)
+    with pytest.raises(PipelineInputError, match="no cube was seen to rest in two places"):
+        correct(hand, objects, trigger, ROBUST)
