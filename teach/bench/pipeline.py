@@ -111,7 +111,8 @@ def scaling(console: Console, lengths: tuple[float, ...], mode: str) -> None:
 def run(quick: bool) -> None:
     console = Console()
     start = time.perf_counter()
-    table_i(console, range(2) if quick else range(5), "paper")
+    for mode in ("paper", "robust"):
+        table_i(console, range(2) if quick else range(5), mode)
     console.print(f"[dim]Table I: {time.perf_counter() - start:.1f} s[/dim]")
     for mode in ("paper", "robust"):
         scaling(console, (60.0, 300.0) if quick else (60.0, 300.0, 1200.0), mode)
