@@ -90,8 +90,16 @@ def rebuild_from_twin_raw(
 def rebuild_take_files(folder: Path, params: InertialParams) -> dict[str, int]:
     """Write hand.csv, objects.csv, trigger.csv from ``raw/``; return rows of each."""
     meta = session.read_take_json(folder)
-    signals = session.read_raw_imu(folder)
+    # A take of the drivers (teach session) has stream times in raw/; take.json's take_t0
+    # (the recording's start) becomes take time 0. The simulated cell's are take times.
+    t0 = float(meta.get("take_t0", 0.0))
+    signals = {
+        name: SegmentSignals(t=s.t - t0, acc=s.acc, gyr=s.gyr)
+        for name, s in session.read_raw_imu(folder).items()
+    }
     calibration_start = meta.get("calibration_start")
+    if calibration_start is not None:
+        calibration_start = float(calibration_start) - t0
     try:
         result = estimate(
             signals,
@@ -101,16 +109,18 @@ def rebuild_take_files(folder: Path, params: InertialParams) -> dict[str, int]:
     except ValueError as err:
         raise TakeError(folder / session.IMU_FILE, f"inertial estimate: {err}") from None
     # The recording window the operator marked (take.json), else everything from 0.
-    stop = float(meta.get("recording_stop", np.inf))
+    stop = float(meta.get("recording_stop", np.inf)) - t0
     keep = (result.t >= 0.0) & (result.t < stop)
     hand = HandTrajectory(t=result.t[keep], p=result.tip[keep])
     if hand.t.size < 2:
         raise TakeError(folder / session.IMU_FILE, "no IMU samples after the take's start")
     objects = session.read_raw_numeric(folder, session.OBJECTS_FILE, session.OBJECT_COLUMNS)
-    objects = objects[objects[:, 0] < stop]
+    objects[:, 0] -= t0
+    objects = objects[(objects[:, 0] >= 0.0) & (objects[:, 0] < stop)]
     if objects.shape[0] == 0:
         raise TakeError(folder / session.OBJECTS_FILE, "no camera detections")
     trigger = session.read_raw_numeric(folder, session.TRIGGER_FILE, session.TRIGGER_COLUMNS)
+    trigger[:, 0] -= t0
     # The pinch: changes inside the window (the double presses around it are controls).
     trigger = trigger[(trigger[:, 0] >= 0.0) & (trigger[:, 0] < stop)]
     if trigger.shape[0] == 0 or trigger[0, 0] != 0.0:

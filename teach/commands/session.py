@@ -14,8 +14,10 @@ starts/stops, q quits; after the take the operator keeps (k), redoes (r) or disc
 it. Without a terminal nothing is asked (the take is kept, the replay runs only with
 ``--yes``). The scripted operator of ``--sim`` double presses before and after the task.
 
-Only the simulated cell (``--sim``) is wired: the drivers exist (the camera's frame
-sources in :mod:`teach.camera_sources`), but the session does not stream them yet.
+Without ``--sim`` the drivers are made from config (:mod:`teach.live_session`,
+:class:`teach.live_cell.LiveCell`): IMU station, trigger, camera and robot, checked
+(per-IMU rate and drops, camera frame rate and visible markers, trigger alive, robot
+state) and recorded through the same raw writers.
 """
 
 from __future__ import annotations
@@ -32,22 +34,26 @@ from rich.live import Live
 from rich.table import Table
 from rich.text import Text
 
+from robot.base import BACKENDS
 from robot.config_robot import RobotConfig
 from teach import __version__, rerun_log, session
 from teach.cli import add_config_arguments, main
 from teach.commands.demo import replay
-from teach.config import load_config
+from teach.config import Config, load_config
 from teach.config_session import SessionConfig
 from teach.errors import TeachError
 from teach.reprocess import reprocess
 from teach.session import DoublePress, Keyboard, Recorder, SimulatedCell, State, StateMachine
 
-HELP = "record a take through the session state machine (only --sim is wired yet)"
+HELP = "record a take through the session state machine (the drivers, or --sim)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``teach session``."""
     parser.add_argument("--sim", action="store_true", help="the simulated cell (twins)")
+    parser.add_argument(
+        "--robot", choices=list(BACKENDS), default="mock", help="robot backend (default mock)"
+    )
     parser.add_argument("--task", type=int, default=3, help="Table I task of the scripted operator")
     parser.add_argument("--seed", type=int, default=0, help="layout and noise seed")
     parser.add_argument(
@@ -176,11 +182,9 @@ def run(args: argparse.Namespace) -> int:
     """Run one take through the states; return 0 when it was kept and corrected."""
     console = Console()
     if not args.sim:
-        raise TeachError(
-            "hardware session: the drivers (IMU, trigger, camera: camera.source opencv or "
-            "ros) are not wired into the session yet; run `teach session --sim` for the "
-            "simulated cell"
-        )
+        from teach.live_session import run_live
+
+        return run_live(args, console)
     if not args.speed > 0:
         raise TeachError(f"--speed must be > 0, got {args.speed}")
     take_id = args.take_id or datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
@@ -249,29 +253,7 @@ def run(args: argparse.Namespace) -> int:
             shutil.rmtree(folder)
             console.print(f"discarded {folder}")
             return 1
-        machine.go(State.CORRECTING)
-        counts = reprocess(folder, config=args.config, overrides=args.overrides)
-        machine.note(f"recomputed from raw/: {counts}")
-        machine.go(State.REVIEW)
-        if main(["plan", str(folder)]) != 0:
-            machine.go(State.DONE, "the plan was refused")
-            return 1
-        rrd = folder / rerun_log.RECORDING_FILE
-        console.print(f"review: `teach view {folder}` ({rrd})")
-        do_replay = args.yes or _ask(console, "replay on the mock? [y/N] ", keyboard, "n") == "y"
-        if not do_replay:
-            machine.go(State.DONE, "replay skipped")
-            rerun_log.write_take_recording(folder)
-            return 0
-        machine.go(State.REPLAY, "mock Sawyer")
-        robot: RobotConfig = config.section("robot")
-        result = replay(folder, robot, uncorrected=False)
-        verdict = "success" if result.outcome.success else "failure"
-        session.write_take_json(folder, {"verdict": verdict})
-        machine.go(State.DONE, f"replay: {verdict}")
-        rerun_log.write_take_recording(folder, executed=result.executed)
-        console.print(f"replay on the mock: {verdict}; recording {rrd}")
-        return 0 if result.outcome.success else 1
+        return finish_take(folder, config, args, machine, keyboard, console)
     except KeyboardInterrupt:
         recorder.close()
         machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
@@ -281,3 +263,53 @@ def run(args: argparse.Namespace) -> int:
         recorder.close()
         if keyboard is not None:
             keyboard.close()
+
+
+def finish_take(
+    folder: Path,
+    config: Config,
+    args: argparse.Namespace,
+    machine: StateMachine,
+    keyboard: Keyboard | None,
+    console: Console,
+) -> int:
+    """Correcting → review → replay (after confirmation) → done; 0 when kept and corrected.
+
+    A take the correction cannot use (nothing to pair, too short) ends the session with
+    the reason; its raw streams stay for ``teach reprocess``.
+    """
+    machine.go(State.CORRECTING)
+    try:
+        counts = reprocess(folder, config=args.config, overrides=args.overrides)
+    except TeachError as err:
+        machine.go(State.DONE, f"correction failed: {err}; raw data kept")
+        console.print(f"[red]correction failed:[/red] {err}; the raw streams are in {folder}")
+        return 1
+    machine.note(f"recomputed from raw/: {counts}")
+    machine.go(State.REVIEW)
+    if main(["plan", str(folder)]) != 0:
+        machine.go(State.DONE, "the plan was refused")
+        return 1
+    rrd = folder / rerun_log.RECORDING_FILE
+    console.print(f"review: `teach view {folder}` ({rrd})")
+    robot_name = getattr(args, "robot", "mock")
+    do_replay = (
+        args.yes or _ask(console, f"replay on the {robot_name}? [y/N] ", keyboard, "n") == "y"
+    )
+    if not do_replay:
+        machine.go(State.DONE, "replay skipped")
+        rerun_log.write_take_recording(folder)
+        return 0
+    machine.go(State.REPLAY, robot_name)
+    if robot_name != "mock":
+        code = main(["replay", str(folder), "--robot", robot_name])
+        machine.go(State.DONE, f"replay on the {robot_name}: exit {code}")
+        return code
+    robot: RobotConfig = config.section("robot")
+    result = replay(folder, robot, uncorrected=False)
+    verdict = "success" if result.outcome.success else "failure"
+    session.write_take_json(folder, {"verdict": verdict})
+    machine.go(State.DONE, f"replay: {verdict}")
+    rerun_log.write_take_recording(folder, executed=result.executed)
+    console.print(f"replay on the mock: {verdict}; recording {rrd}")
+    return 0 if result.outcome.success else 1

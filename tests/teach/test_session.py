@@ -66,14 +66,6 @@ def test_reprocess_without_raw_names_the_folder(tmp_path: Path) -> None:
     assert main(["reprocess", str(tmp_path)]) == 2
 
 
-def test_without_a_camera_driver_the_hardware_session_refuses(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    assert main(["session", "--logs", str(tmp_path)]) == 2
-    assert "camera" in capsys.readouterr().err
-    assert not list(tmp_path.iterdir())
-
-
 def test_a_session_killed_mid_take_is_recovered_by_reprocess(tmp_path: Path) -> None:
     """SIGKILL during the recording; reprocess recovers all up to 1 s before the kill."""
     folder = tmp_path / "killed"

@@ -1,0 +1,222 @@
+"""``teach session`` on the drivers: connect → health check → calibration → armed → recording.
+
+The devices come from config (:class:`teach.live_cell.LiveCell`); their samples go into
+the same crash-safe raw writers as the simulated cell's (:class:`teach.session.Recorder`),
+from the health check on. The raw streams' times are stream seconds (0 = the readers'
+start); ``take.json`` ``take_t0`` is the stream time of the recording's start, which
+:mod:`teach.reprocess` makes take time 0 (``calibration_start`` and ``recording_stop``
+are stream times too).
+
+The health check watches the devices for ``session.health_window`` s, then names every
+missing or failing one (per-IMU rate and drops, camera frame rate and visible markers,
+trigger frames, robot joint state; ``take.json`` ``health``); without the IMUs or the
+camera the session stops before recording unless ``--force``. The calibration is the
+still pose, counted down for ``session.calibration_hold`` s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from rich.console import Console
+from rich.live import Live
+
+from teach import __version__, session
+from teach.commands.session import _ask, finish_take, open_keyboard, status_view
+from teach.config import load_config
+from teach.config_session import SessionConfig
+from teach.errors import TeachError
+from teach.live_cell import HealthReport, LiveCell
+from teach.session import DoublePress, Keyboard, Recorder, State, StateMachine
+
+
+def pump(
+    cell: LiveCell,
+    recorder: Recorder,
+    until: float,
+    machine: StateMachine,
+    live: Live | None = None,
+) -> float:
+    """Record every sample until stream time ``until``; return the last stream time."""
+    last_view = 0.0
+    t = cell.now()
+    for sample in cell.stream():
+        t = cell.now()
+        if sample is not None:
+            recorder.write(sample)
+        else:
+            for writer in recorder.writers.values():
+                writer.tick()
+        now = time.monotonic()
+        if live is not None and now - last_view > 0.25:
+            live.update(status_view(machine, recorder, t), refresh=True)
+            last_view = now
+        if t >= until:
+            break
+    return t
+
+
+def print_health(console: Console, report: HealthReport) -> None:
+    """The check's numbers and every problem, one line each."""
+    for segment, stats in report.imu.items():
+        console.print(
+            f"  IMU {segment}: {stats['rate_hz']:.1f} Hz, {stats['dropped']} dropped "
+            f"({stats['packets']} packets)"
+        )
+    if report.camera:
+        console.print(
+            f"  camera: {report.camera['fps']:.1f} frames/s, markers {report.camera['markers']}"
+        )
+    if report.trigger:
+        console.print(f"  trigger: {report.trigger['frames']} frames")
+    if report.robot:
+        console.print(f"  robot: joints {report.robot['joints']}")
+    for problem in report.problems:
+        console.print(f"  [red]health:[/red] {problem}")
+
+
+def record_live(
+    cell: LiveCell,
+    machine: StateMachine,
+    recorder: Recorder,
+    controls: DoublePress,
+    keyboard: Keyboard | None,
+    live: Live | None,
+) -> tuple[float, float] | None:
+    """Record until the operator ends the recording; its (start, stop) stream times.
+
+    None when the operator quits (q), or the devices stop, before the recording ends.
+    """
+    start: float | None = None
+    waiting_release = False
+    last_view = 0.0
+    t = cell.now()
+    for sample in cell.stream():
+        t = cell.now()
+        if sample is not None:
+            recorder.write(sample)
+        key = keyboard.key() if keyboard is not None else None
+        if key == "q":
+            return None
+        double = (
+            sample is not None
+            and sample.stream == "trigger"
+            and controls.feed(sample.t, bool(sample.row[1]))
+        )
+        if machine.state is State.ARMED and (double or key == "enter"):
+            if double:
+                waiting_release = True  # the take starts when the second press ends
+            else:
+                start = t
+                machine.go(State.RECORDING, "Enter: recording")
+        elif waiting_release and sample is not None and sample.stream == "trigger":
+            if not sample.row[1]:
+                waiting_release, start = False, sample.t
+                machine.go(State.RECORDING, "double press: recording")
+        elif machine.state is State.RECORDING and (double or key == "enter"):
+            stop = controls.last_first if double and controls.last_first is not None else t
+            machine.note(f"{'double press' if double else 'Enter'}: stop")
+            assert start is not None
+            return start, stop
+        now = time.monotonic()
+        if live is not None and now - last_view > 0.25:
+            live.update(status_view(machine, recorder, t), refresh=True)
+            last_view = now
+    if start is None:
+        machine.note("the devices stopped before the recording started")
+        return None
+    machine.note("the devices stopped: stop")
+    return start, t
+
+
+def run_live(args: argparse.Namespace, console: Console) -> int:
+    """One take on the drivers of the config; 0 when it was kept and corrected."""
+    take_id = args.take_id or datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    folder: Path = args.logs / take_id
+    if folder.exists():
+        raise TeachError(f"{folder}: a take of this id exists already")
+    config = load_config(args.config, args.overrides)
+    settings: SessionConfig = config.section("session")
+    keyboard = open_keyboard(args, console)
+    (folder / session.RAW).mkdir(parents=True)
+    machine = StateMachine(folder)
+    session.write_take_json(
+        folder,
+        {"take_id": take_id, "source": "teach session", "start_time": datetime.now(UTC).isoformat(),
+         "software_version": __version__, "config": config.raw, "robot": args.robot},
+    )  # fmt: skip
+    cell = LiveCell(config, args.robot)
+    recorder = Recorder(folder)
+    try:
+        cell.connect()
+        for name, error in cell.errors.items():
+            machine.note(f"{name}: {error}")
+        cell.start()
+        machine.go(State.HEALTH_CHECK, f"watching the devices for {settings.health_window:g} s")
+        end = pump(cell, recorder, settings.health_window, machine)
+        report = cell.health(0.0, end)
+        session.write_take_json(folder, {"health": report.as_json()})
+        print_health(console, report)
+        for problem in report.problems:
+            machine.note(f"health: {problem}")
+        if report.essential and not args.force:
+            machine.go(State.DONE, "health check failed")
+            raise TeachError(
+                f"health check failed: {'; '.join(report.essential)} (--force to record)"
+            )
+        if _ask(console, "Enter: calibrate, hold the still pose (q: quit) ", keyboard, "") == "q":
+            machine.go(State.DONE, "quit before recording")
+            return 0
+        calibration_start = cell.now()
+        machine.go(State.CALIBRATION, f"hold the still pose for {settings.calibration_hold:g} s")
+        session.write_take_json(folder, {"calibration_start": round(calibration_start, 4)})
+        for left in range(int(settings.calibration_hold), 0, -1):
+            console.print(f"  still pose: {left} s")
+            pump(cell, recorder, calibration_start + settings.calibration_hold - left + 1, machine)
+        pump(cell, recorder, calibration_start + settings.calibration_hold, machine)
+        machine.go(State.ARMED, "double press or Enter to record")
+        attempt = 0
+        while True:
+            attempt += 1
+            controls = DoublePress(settings.double_press_window)
+            live = Live(console=console, auto_refresh=False, transient=keyboard is None)
+            with live:
+                window = record_live(
+                    cell, machine, recorder, controls, keyboard,
+                    live if keyboard is not None else None,
+                )  # fmt: skip
+            console.print(status_view(machine, recorder, cell.now()))
+            if window is None:
+                machine.go(State.DONE, "no recording; raw data kept")
+                return 0 if not cell.errors else 1
+            session.write_take_json(
+                folder, {"take_t0": round(window[0], 4), "recording_start": round(window[0], 4),
+                         "recording_stop": round(window[1], 4), "attempts": attempt}
+            )  # fmt: skip
+            answer = _ask(console, "k: keep, r: redo, d: discard [k] ", keyboard, "k")
+            if answer != "r":
+                break
+            # The raw record keeps both attempts (and the calibration before them); the
+            # next attempt's window replaces this one in take.json.
+            machine.go(State.ARMED, f"redo (attempt {attempt + 1})")
+        cell.close()
+        recorder.close()
+        if answer == "d":
+            machine.go(State.DONE, "take discarded")
+            shutil.rmtree(folder)
+            console.print(f"discarded {folder}")
+            return 1
+        return finish_take(folder, config, args, machine, keyboard, console)
+    except KeyboardInterrupt:
+        machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
+        console.print(f"interrupted; the raw streams are kept in {folder / session.RAW}")
+        return 130
+    finally:
+        cell.close()
+        recorder.close()
+        if keyboard is not None:
+            keyboard.close()

@@ -1,0 +1,147 @@
+"""``teach session`` on the drivers, hardware-free: the twins through their real transports.
+
+The IMU station twin streams Xbus bytes on a pseudo-terminal that the ``xbus`` backend
+opens as its serial port; the tool twin sends CAN frames on python-can's virtual bus
+(in-process, so the session runs in this process: ``teach.cli.main``); the camera is a
+video file of frames rendered by the camera twin, read by ``cv2.VideoCapture``. The
+config only points the drivers at them — the code path is the hardware one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from drivers.camera.config_camera import ArucoConfig, CameraToBase
+from drivers.camera.intrinsics import Intrinsics
+from drivers.camera.twin import TableRenderer
+from drivers.imu.twin import AwindaStationTwin, still_mtws
+from drivers.trigger.config_trigger import CanTriggerConfig
+from drivers.trigger.twin import CanToolTwin, switch_samples
+from teach import session
+from teach.cli import main
+from teach.session import double_press
+
+CUBES = ((3, np.array([0.62, -0.04, 0.015])), (7, np.array([0.70, 0.05, 0.015])))
+FPS = 15.0
+VIDEO_S = 12.0  # s of video (the session stops reading it at the end of the take)
+DOUBLE_START = 3.5  # s after the twins start: the operator double presses (armed by then)
+PINCH = (4.3, 4.8)  # s, one press of the pinch inside the take
+DOUBLE_STOP = 5.6  # s
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Frames of two cubes on the table, rendered by the camera twin, as an MJPG video."""
+    path = tmp_path_factory.mktemp("camera") / "wrist.avi"
+    intrinsics = Intrinsics.sawyer_hand_camera()
+    renderer = TableRenderer(intrinsics, CameraToBase(), ArucoConfig(), seed=1)
+    writer = cv2.VideoWriter(
+        str(path), cv2.VideoWriter.fourcc(*"MJPG"), FPS, (intrinsics.width, intrinsics.height)
+    )
+    frame = renderer.render([(i, p, 0.2) for i, p in CUBES])
+    rng = np.random.default_rng(5)
+    for _ in range(int(VIDEO_S * FPS)):
+        # A still scene: the rendered frame with fresh sensor noise in every frame.
+        noisy = np.clip(frame + rng.normal(0.0, 1.5, frame.shape), 0, 255).astype(np.uint8)
+        writer.write(cv2.cvtColor(noisy, cv2.COLOR_GRAY2BGR))
+    writer.release()
+    return path
+
+
+@pytest.fixture
+def station() -> Iterator[AwindaStationTwin]:
+    """Three still MTws behind a station twin on a pty, streaming at 100 Hz in real time."""
+    with AwindaStationTwin(still_mtws(2000, seed=3), data_rate=100.0, realtime=True) as twin:
+        yield twin
+
+
+def overrides(imu_port: str, video: Path, channel: str) -> list[str]:
+    sets = [
+        "imu.backend=xbus", f'imu.port="{imu_port}"', "imu.rtscts=false",
+        "trigger.backend=can", "trigger.can.interface=virtual", f'trigger.can.channel="{channel}"',
+        "camera.source=opencv", f'camera.device="{video}"', f"camera.rate={FPS}",
+        "session.health_window=1.0", "session.calibration_hold=1.0",
+    ]  # fmt: skip
+    return [a for s in sets for a in ("--set", s)]
+
+
+def test_session_records_the_twins_through_the_drivers(
+    tmp_path: Path, video: Path, station: AwindaStationTwin
+) -> None:
+    channel = f"live-session-{os.getpid()}"
+    script = [
+        *double_press(DOUBLE_START), (PINCH[0], True), (PINCH[1], False),
+        *double_press(DOUBLE_STOP),
+    ]  # fmt: skip
+    tool_cfg = CanTriggerConfig(interface="virtual", channel=channel)
+    samples = switch_samples(script, DOUBLE_STOP + 3.0, seed=2)
+    with CanToolTwin(tool_cfg, samples, realtime=True) as tool:
+        tool.start()
+        code = main(
+            ["session", "--logs", str(tmp_path), "--take-id", "t1",
+             *overrides(station.port, video, channel)]
+        )  # fmt: skip
+    folder = tmp_path / "t1"
+    meta = session.read_take_json(folder)
+    health = meta["health"]
+    # Every device answered: three IMUs near 100 Hz with nothing dropped, the camera
+    # near its frame rate seeing both cubes, the tool's frames, the mock robot's joints.
+    assert health["problems"] == []
+    assert set(health["imu"]) == {"upper_arm", "forearm", "hand"}
+    for stats in health["imu"].values():
+        assert 90.0 <= stats["rate_hz"] <= 110.0 and stats["dropped"] == 0
+    assert health["camera"]["markers"] == [3, 7]
+    assert health["camera"]["fps"] >= 0.5 * FPS
+    assert health["trigger"]["frames"] > 0
+    assert len(health["robot"]["joints"]) == 7
+    # The raw record: every segment, the cubes at their rendered centres, the pinch.
+    imu = session.read_raw_csv(folder / session.IMU_FILE, session.IMU_COLUMNS)
+    assert {r[1] for r in imu} == {"upper_arm", "forearm", "hand"}
+    objects = session.read_raw_numeric(folder, session.OBJECTS_FILE, session.OBJECT_COLUMNS)
+    for marker_id, centre in CUBES:
+        seen = objects[objects[:, 1] == marker_id, 2:5]
+        assert seen.shape[0] > 10
+        assert np.linalg.norm(np.median(seen, axis=0) - centre) < 0.01
+    trigger = session.read_raw_numeric(folder, session.TRIGGER_FILE, session.TRIGGER_COLUMNS)
+    presses = trigger[trigger[:, 1] == 1, 0]
+    assert presses.size == 5  # start double press, the pinch, stop double press
+    # The operator's window: from the end of the start double press to the stop's first
+    # press; the pinch is inside it and lasts what the tool sent.
+    start, stop = meta["recording_start"], meta["recording_stop"]
+    assert start < presses[2] < stop <= presses[3]
+    assert stop - start == pytest.approx(DOUBLE_STOP - (DOUBLE_START + 0.3 + 0.12), abs=0.05)
+    assert meta["take_t0"] == start and meta["calibration_start"] < start
+    states = [
+        json.loads(line)["state"]
+        for line in (folder / session.SESSION_FILE).read_text().splitlines()
+    ]
+    for state in ("connect", "health_check", "calibration", "armed", "recording", "correcting"):
+        assert state in states
+    # Still MTws: the hand never moves, so the correction has nothing to pair; the
+    # session says so and keeps the raw streams.
+    assert code == 1 and states[-1] == "done"
+    last = json.loads((folder / session.SESSION_FILE).read_text().splitlines()[-1])
+    assert "correction failed" in last["text"] and "raw data kept" in last["text"]
+
+
+def test_missing_devices_are_named_and_recording_does_not_start(tmp_path: Path) -> None:
+    code = main(
+        ["session", "--logs", str(tmp_path), "--take-id", "t2",
+         "--set", 'imu.port="/nonexistent/ttyUSB9"', "--set", 'camera.device="/nonexistent.avi"',
+         "--set", "trigger.can.interface=virtual", "--set", 'trigger.can.channel="nobody"',
+         "--set", "session.health_window=0.2"]
+    )  # fmt: skip
+    assert code == 2
+    meta = session.read_take_json(tmp_path / "t2")
+    problems = meta["health"]["problems"]
+    assert any(p.startswith("IMU: not connected") and "/nonexistent/ttyUSB9" in p for p in problems)
+    assert any(p.startswith("camera: not connected") for p in problems)
+    assert "trigger: silent (no frame from the tool)" in problems
+    assert not (tmp_path / "t2" / session.IMU_FILE).read_text().strip().count("\n")
