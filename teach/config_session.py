@@ -27,12 +27,13 @@ class SessionConfig:
     double_press_window: float = 0.6  # s, two trigger presses closer than this = a double press
     health_window: float = 2.0  # s, the devices are watched this long before the check
     calibration_hold: float = 3.0  # s, the still pose's countdown (>= inertial calibration)
+    touch_timeout: float = 10.0  # s without a press that ends the cube-top touches
     camera_record: CameraRecordConfig = field(default_factory=CameraRecordConfig)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.double_press_window) and self.double_press_window > 0):
             raise ValueError(f"double_press_window must be > 0 s, got {self.double_press_window}")
-        for name in ("health_window", "calibration_hold"):
+        for name in ("health_window", "calibration_hold", "touch_timeout"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0 s, got {value}")

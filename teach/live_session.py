@@ -11,7 +11,11 @@ The health check watches the devices for ``session.health_window`` s, then names
 missing or failing one (per-IMU rate and drops, camera frame rate and visible markers,
 trigger frames, robot joint state; ``take.json`` ``health``); without the IMUs or the
 camera the session stops before recording unless ``--force``. The calibration is the
-still pose, counted down for ``session.calibration_hold`` s.
+still pose, counted down for ``session.calibration_hold`` s, then the touches: the
+operator touches the tops of two or three cubes with the tool tip and presses at each;
+the IMU world → base alignment is fitted to them and its residual reported
+(:mod:`teach.alignment_file`: ``take.json`` and ``<logs>/alignment.json``). Fewer than
+two touches, or a fit that fails, reuse the stored alignment (else the configured one).
 """
 
 from __future__ import annotations
@@ -25,13 +29,18 @@ from pathlib import Path
 from rich.console import Console
 from rich.live import Live
 
-from teach import __version__, session
+from drivers.camera.config_camera import CameraConfig
+from pipeline.errors import PipelineInputError
+from pipeline.inertial import InertialParams
+from teach import __version__, alignment_file, session
 from teach.commands.session import _ask, finish_take, open_keyboard, status_view
-from teach.config import load_config
+from teach.config import Config, load_config
 from teach.config_session import SessionConfig
 from teach.errors import TeachError
 from teach.live_cell import HealthReport, LiveCell
 from teach.session import DoublePress, Keyboard, Recorder, State, StateMachine
+
+MAX_TOUCHES = 3
 
 
 def pump(
@@ -133,6 +142,73 @@ def record_live(
     return start, t
 
 
+def collect_touches(
+    cell: LiveCell,
+    recorder: Recorder,
+    machine: StateMachine,
+    keyboard: Keyboard | None,
+    timeout: float,
+    console: Console,
+) -> list[float]:
+    """Stream times of the presses on cube tops: up to three, Enter, or ``timeout`` s idle."""
+    machine.note(f"touch the tops of two or three cubes and press (Enter or {timeout:g} s: done)")
+    console.print("  touch the tops of two or three cubes with the tool tip and press")
+    touches: list[float] = []
+    last = cell.now()
+    for sample in cell.stream():
+        if sample is not None:
+            recorder.write(sample)
+            if sample.stream == "trigger" and sample.row[1]:
+                touches.append(sample.t)
+                last = cell.now()
+                machine.note(f"touch {len(touches)} at {sample.t:.2f} s")
+                console.print(f"  touch {len(touches)}")
+        key = keyboard.key() if keyboard is not None else None
+        if len(touches) == MAX_TOUCHES or key == "enter" or cell.now() - last > timeout:
+            break
+    return touches
+
+
+def align(
+    folder: Path,
+    logs: Path,
+    config: Config,
+    recorder: Recorder,
+    machine: StateMachine,
+    console: Console,
+    touches: list[float],
+    calibration_start: float,
+) -> None:
+    """Fit the IMU world to the base from the touches; else reuse the stored alignment."""
+    reason = f"{len(touches)} touch(es)"
+    if len(touches) >= 2:
+        recorder.flush()
+        params: InertialParams = config.section("inertial")
+        camera: CameraConfig = config.section("camera")
+        try:
+            alignment = alignment_file.measure(
+                folder, touches, params, calibration_start, camera.aruco.cube_side
+            )
+        except (PipelineInputError, TeachError) as err:
+            reason = str(err)
+        else:
+            alignment_file.store(folder, logs, alignment)
+            text = (
+                f"alignment: residual {alignment['rms_m'] * 1000:.1f} mm rms over "
+                f"{len(touches)} touches (cubes {[t['cube_id'] for t in alignment['touches']]})"
+            )
+            machine.note(text)
+            console.print(f"  {text}")
+            return
+    reused = alignment_file.reuse(folder, logs)
+    if reused is not None:
+        text = f"alignment not measured ({reason}); reused the one of {reused['reused_from']}"
+    else:
+        text = f"alignment not measured ({reason}); the configured inertial.world2base holds"
+    machine.note(text)
+    console.print(f"  [yellow]{text}[/yellow]")
+
+
 def run_live(args: argparse.Namespace, console: Console) -> int:
     """One take on the drivers of the config; 0 when it was kept and corrected."""
     take_id = args.take_id or datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
@@ -178,6 +254,10 @@ def run_live(args: argparse.Namespace, console: Console) -> int:
             console.print(f"  still pose: {left} s")
             pump(cell, recorder, calibration_start + settings.calibration_hold - left + 1, machine)
         pump(cell, recorder, calibration_start + settings.calibration_hold, machine)
+        touches = collect_touches(
+            cell, recorder, machine, keyboard, settings.touch_timeout, console
+        )
+        align(folder, args.logs, config, recorder, machine, console, touches, calibration_start)
         machine.go(State.ARMED, "double press or Enter to record")
         attempt = 0
         while True:

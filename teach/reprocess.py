@@ -17,6 +17,7 @@ into cube poses is the camera driver's code, which takes images).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import numpy as np
 from drivers.trigger.config_trigger import TriggerConfig
 from pipeline.inertial import SEGMENTS, InertialParams, SegmentSignals, estimate
 from pipeline.types import HandTrajectory, ObjectObservations, TriggerSignal
-from teach import imu_raw, rerun_log, session
+from teach import alignment_file, imu_raw, rerun_log, session
 from teach import take as take_io
 from teach.cli import main
 from teach.config import load_config
@@ -100,6 +101,10 @@ def rebuild_take_files(folder: Path, params: InertialParams) -> dict[str, int]:
     calibration_start = meta.get("calibration_start")
     if calibration_start is not None:
         calibration_start = float(calibration_start) - t0
+    if "alignment" in meta:  # the calibration's touched cube tops (teach.alignment_file)
+        params = dataclasses.replace(
+            params, world2base=alignment_file.world_to_base(meta["alignment"])
+        )
     try:
         result = estimate(
             signals,

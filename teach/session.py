@@ -248,6 +248,12 @@ class RawWriter:
             self._handle.flush()
             self._last_flush = now
 
+    def flush(self) -> None:
+        """Flush to the OS now."""
+        if not self._handle.closed:
+            self._handle.flush()
+            self._last_flush = time.monotonic()
+
     def close(self) -> None:
         """Flush and close."""
         if not self._handle.closed:
@@ -456,6 +462,11 @@ class Recorder:
         health.last_t = sample.t
         for writer in self.writers.values():
             writer.tick()
+
+    def flush(self) -> None:
+        """Flush every stream now (before reading them back)."""
+        for writer in self.writers.values():
+            writer.flush()
 
     def close(self) -> None:
         """Flush and close every stream."""

@@ -9,6 +9,7 @@ config only points the drivers at them — the code path is the hardware one.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections.abc import Iterator
@@ -24,16 +25,19 @@ from drivers.camera.twin import TableRenderer
 from drivers.imu.twin import AwindaStationTwin, still_mtws
 from drivers.trigger.config_trigger import CanTriggerConfig
 from drivers.trigger.twin import CanToolTwin, switch_samples
-from teach import session
+from pipeline.inertial import InertialParams, estimate
+from teach import alignment_file, session
+from teach import take as take_io
 from teach.cli import main
 from teach.session import double_press
 
 CUBES = ((3, np.array([0.62, -0.04, 0.015])), (7, np.array([0.70, 0.05, 0.015])))
 FPS = 15.0
 VIDEO_S = 12.0  # s of video (the session stops reading it at the end of the take)
-DOUBLE_START = 3.5  # s after the twins start: the operator double presses (armed by then)
-PINCH = (4.3, 4.8)  # s, one press of the pinch inside the take
-DOUBLE_STOP = 5.6  # s
+TOUCHES = (3.6, 4.2)  # s after the twins start: presses on two cube tops (calibration)
+DOUBLE_START = 6.0  # s: the operator double presses (armed by then: touches time out)
+PINCH = (6.8, 7.3)  # s, one press of the pinch inside the take
+DOUBLE_STOP = 8.1  # s
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +71,7 @@ def overrides(imu_port: str, video: Path, channel: str) -> list[str]:
         "imu.backend=xbus", f'imu.port="{imu_port}"', "imu.rtscts=false",
         "trigger.backend=can", "trigger.can.interface=virtual", f'trigger.can.channel="{channel}"',
         "camera.source=opencv", f'camera.device="{video}"', f"camera.rate={FPS}",
-        "session.health_window=1.0", "session.calibration_hold=1.0",
+        "session.health_window=1.0", "session.calibration_hold=1.0", "session.touch_timeout=1.5",
     ]  # fmt: skip
     return [a for s in sets for a in ("--set", s)]
 
@@ -76,7 +80,11 @@ def test_session_records_the_twins_through_the_drivers(
     tmp_path: Path, video: Path, station: AwindaStationTwin
 ) -> None:
     channel = f"live-session-{os.getpid()}"
+    stored = {"yaw_rad": 3.0, "translation": [1.2, -0.1, 0.4], "rms_m": 0.004,
+              "residuals_m": [0.004, 0.004], "touches": [], "take_id": "earlier"}  # fmt: skip
+    (tmp_path / alignment_file.LOGS_FILE).write_text(json.dumps(stored))
     script = [
+        *[(t, True) for t in TOUCHES], *[(t + 0.2, False) for t in TOUCHES],
         *double_press(DOUBLE_START), (PINCH[0], True), (PINCH[1], False),
         *double_press(DOUBLE_STOP),
     ]  # fmt: skip
@@ -111,11 +119,11 @@ def test_session_records_the_twins_through_the_drivers(
         assert np.linalg.norm(np.median(seen, axis=0) - centre) < 0.01
     trigger = session.read_raw_numeric(folder, session.TRIGGER_FILE, session.TRIGGER_COLUMNS)
     presses = trigger[trigger[:, 1] == 1, 0]
-    assert presses.size == 5  # start double press, the pinch, stop double press
+    assert presses.size == 7  # two touches, start double press, the pinch, stop double press
     # The operator's window: from the end of the start double press to the stop's first
     # press; the pinch is inside it and lasts what the tool sent.
     start, stop = meta["recording_start"], meta["recording_stop"]
-    assert start < presses[2] < stop <= presses[3]
+    assert presses[3] < start < presses[4] < stop <= presses[5]
     assert stop - start == pytest.approx(DOUBLE_STOP - (DOUBLE_START + 0.3 + 0.12), abs=0.05)
     assert meta["take_t0"] == start and meta["calibration_start"] < start
     states = [
@@ -127,6 +135,21 @@ def test_session_records_the_twins_through_the_drivers(
     # Still MTws: the hand never moves, so the correction has nothing to pair; the
     # session says so and keeps the raw streams.
     assert code == 1 and states[-1] == "done"
+    # Still MTws touch both cube tops at one spot: no heading, so the session says so and
+    # reuses the stored alignment, which the inertial estimate then uses.
+    notes = [json.loads(line).get("text", "") for line in
+             (folder / session.SESSION_FILE).read_text().splitlines()]  # fmt: skip
+    assert "touch 2" in " ".join(notes)
+    assert any("alignment not measured" in n and "cm apart" in n and "earlier" in n for n in notes)
+    assert meta["alignment"]["reused_from"] == "earlier"
+    hand = take_io.read_hand(folder)
+    world = dataclasses.replace(InertialParams(), world2base=alignment_file.world_to_base(stored))
+    raw = {
+        k: dataclasses.replace(v, t=v.t - start) for k, v in session.read_raw_imu(folder).items()
+    }
+    expected = estimate(raw, world, calibration_start=meta["calibration_start"] - start)
+    k = int(np.searchsorted(expected.t, hand.t[0] - 1e-9))
+    np.testing.assert_allclose(hand.p[0], expected.tip[k], atol=1e-4)
     last = json.loads((folder / session.SESSION_FILE).read_text().splitlines()[-1])
     assert "correction failed" in last["text"] and "raw data kept" in last["text"]
 

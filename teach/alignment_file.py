@@ -1,0 +1,131 @@
+"""The calibration's IMU world → base alignment: measured from raw streams, stored, reused.
+
+The operator touches the tops of two or three cubes with the tool tip and presses; the
+session keeps the press times (stream times of ``raw/``). :func:`measure` runs the
+inertial estimate on ``raw/imu.csv`` in the IMU world frame (``world2base`` = identity),
+takes the tip at each press, and fits it to the camera's cube tops
+(:func:`pipeline.alignment.align_touches`; a cube's top = the median of its detections
+before the last touch + half a cube side up — the tool hides the marker while touching).
+
+Stored twice (:func:`store`): in ``take.json`` ``alignment`` (the take's own) and in
+``<logs>/alignment.json`` (the latest, reused by a take that skips the touches,
+:func:`reuse`). :mod:`teach.reprocess` uses ``take.json`` ``alignment`` as the inertial
+estimate's ``world2base``; a take without one keeps ``[inertial.world2base]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.alignment import Alignment, align_touches, cube_tops
+from pipeline.errors import PipelineInputError
+from pipeline.inertial import InertialParams, WorldToBase, estimate
+from pipeline.types import FloatArray
+from teach import session
+from teach import take as take_io
+from teach.errors import TakeError
+
+LOGS_FILE = "alignment.json"
+
+
+def touch_alignment(
+    tips_world: FloatArray,
+    objects: FloatArray,
+    until: float,
+    cube_side: float,
+    prior_yaw: float,
+) -> tuple[Alignment, list[int]]:
+    """Fit the touched tips (N, 3) to the tops of the cubes seen before ``until``.
+
+    ``objects`` are ``raw/objects.csv`` rows (t, id, x, y, z); returns the fit and the
+    marker id of each touch.
+    """
+    seen = objects[objects[:, 0] <= until]
+    ids = sorted({int(i) for i in seen[:, 1]})
+    if not ids:
+        raise PipelineInputError("touches: no cube seen by the camera before the touches")
+    centres = np.array([np.median(seen[seen[:, 1] == i, 2:5], axis=0) for i in ids])
+    fit, order = align_touches(tips_world, cube_tops(centres, cube_side), prior_yaw)
+    return fit, [ids[k] for k in order]
+
+
+def tips_at(
+    folder: Path, times: Sequence[float], params: InertialParams, calibration_start: float
+) -> FloatArray:
+    """(N, 3) inertial tool tip in the IMU world frame at ``times`` (stream times of raw/)."""
+    world = dataclasses.replace(params, world2base=WorldToBase(translation=(0, 0, 0), yaw=0.0))
+    try:
+        result = estimate(session.read_raw_imu(folder), world, calibration_start=calibration_start)
+    except ValueError as err:
+        raise TakeError(folder / session.IMU_FILE, f"inertial estimate: {err}") from None
+    return np.column_stack([np.interp(times, result.t, result.tip[:, k]) for k in range(3)])
+
+
+def measure(
+    folder: Path,
+    touches: Sequence[float],
+    params: InertialParams,
+    calibration_start: float,
+    cube_side: float,
+) -> dict[str, Any]:
+    """The alignment of the touches at ``touches`` (stream times), as stored."""
+    objects = session.read_raw_numeric(folder, session.OBJECTS_FILE, session.OBJECT_COLUMNS)
+    tips = tips_at(folder, touches, params, calibration_start)
+    fit, cubes = touch_alignment(tips, objects, max(touches), cube_side, params.world2base.yaw)
+    return as_json(fit, touches, tips, cubes)
+
+
+def as_json(
+    fit: Alignment, touches: Sequence[float], tips: FloatArray, cubes: Sequence[int]
+) -> dict[str, Any]:
+    """The stored form: heading, offset, residuals and the touches."""
+    return {
+        "yaw_rad": fit.yaw,
+        "translation": [float(v) for v in fit.translation],
+        "rms_m": fit.rms,
+        "residuals_m": [float(r) for r in fit.residuals],
+        "touches": [
+            {"t": float(t), "cube_id": int(c), "tip_world": [float(v) for v in p]}
+            for t, c, p in zip(touches, cubes, tips, strict=True)
+        ],
+    }
+
+
+def store(folder: Path, logs: Path, alignment: dict[str, Any]) -> None:
+    """Into the take's ``take.json`` and ``<logs>/alignment.json`` (reusable)."""
+    session.write_take_json(folder, {"alignment": alignment})
+    latest = {**alignment, "take_id": folder.name}
+    take_io.write_all_or_nothing({logs / LOGS_FILE: take_io.json_writer(latest)})
+
+
+def reuse(folder: Path, logs: Path) -> dict[str, Any] | None:
+    """Copy ``<logs>/alignment.json`` into the take (None when there is none)."""
+    path = logs / LOGS_FILE
+    if not path.is_file():
+        return None
+    stored = read(path)
+    alignment = {**stored, "reused_from": stored.get("take_id", str(path))}
+    session.write_take_json(folder, {"alignment": alignment})
+    return alignment
+
+
+def read(path: Path) -> dict[str, Any]:
+    """A stored alignment (checked)."""
+    try:
+        data = json.loads(path.read_text())
+        world_to_base(data)
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise TakeError(path, f"not an alignment: {err}") from None
+    return dict(data)
+
+
+def world_to_base(alignment: dict[str, Any]) -> WorldToBase:
+    """The inertial estimate's ``world2base`` of a stored alignment."""
+    tx, ty, tz = (float(v) for v in alignment["translation"])
+    return WorldToBase(translation=(tx, ty, tz), yaw=float(alignment["yaw_rad"]))

@@ -1,0 +1,60 @@
+"""The calibration's alignment from raw camera rows; stored in the take and under logs/."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from teach import alignment_file, session
+from teach.errors import TakeError
+
+
+def objects_rows() -> np.ndarray:
+    """raw/objects.csv rows of two cubes seen until 2 s, then one hidden by the tool."""
+    rng = np.random.default_rng(4)
+    rows = []
+    for t in np.arange(0.0, 3.0, 1 / 15):
+        for marker_id, centre in ((3, (0.62, -0.04, 0.015)), (7, (0.70, 0.05, 0.015))):
+            if marker_id == 7 and t > 2.0:
+                continue  # the tool tip on its top hides the marker
+            rows.append([t, marker_id, *(np.array(centre) + rng.normal(0, 0.001, 3))])
+    return np.array(rows)
+
+
+def test_touches_are_fitted_to_the_tops_of_the_cubes_seen(tmp_path: Path) -> None:
+    yaw, offset = math.pi - 0.05, np.array([1.25, -0.15, 0.45])
+    tops = np.array([[0.70, 0.05, 0.030], [0.62, -0.04, 0.030]])  # touched 7, then 3
+    c, s = math.cos(yaw), math.sin(yaw)
+    tips = (tops - offset) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    fit, cubes = alignment_file.touch_alignment(tips, objects_rows(), 2.5, 0.030, math.pi)
+    assert cubes == [7, 3]
+    assert fit.yaw == pytest.approx(yaw, abs=0.02)
+    assert fit.rms < 0.002
+    stored = alignment_file.as_json(fit, [2.1, 2.5], tips, cubes)
+    folder = tmp_path / "take"
+    folder.mkdir()
+    alignment_file.store(folder, tmp_path, stored)
+    assert session.read_take_json(folder)["alignment"]["rms_m"] == fit.rms
+    later = tmp_path / "later"
+    later.mkdir()
+    reused = alignment_file.reuse(later, tmp_path)
+    assert reused is not None and reused["reused_from"] == "take"
+    w2b = alignment_file.world_to_base(session.read_take_json(later)["alignment"])
+    np.testing.assert_allclose(w2b.apply(tips), tops, atol=0.005)
+
+
+def test_no_cube_seen_before_the_touches_is_named() -> None:
+    with pytest.raises(ValueError, match="no cube seen"):
+        alignment_file.touch_alignment(np.zeros((2, 3)), objects_rows(), -1.0, 0.03, 0.0)
+
+
+def test_a_malformed_stored_alignment_is_named(tmp_path: Path) -> None:
+    path = tmp_path / alignment_file.LOGS_FILE
+    path.write_text(json.dumps({"yaw_rad": 1.0}))
+    with pytest.raises(TakeError, match="not an alignment"):
+        alignment_file.reuse(tmp_path / "t", tmp_path)
+    assert alignment_file.reuse(tmp_path / "t", tmp_path / "nothing") is None
