@@ -313,10 +313,18 @@ def assess(
     loo = np.full(len(correction.pairs), np.nan)
     fallback = HeadingOffset(correction.transform.heading, correction.transform.T)
     pair_spans = [(H[p.hand_index].s, H[p.hand_index].e) for p in correction.pairs]
+    # The local model at a time depends only on the pairs nearest in time (see
+    # pipeline.robust.method._leave_one_out): fit each leave-one-out model to those, about
+    # the pivot of all the others, for the same prediction in linear time.
+    window = 4 * max(2, rp.local_pairs) + 4
+    times_all = np.array(pair_t, dtype=np.float64)
+    H_sum = H_pairs.sum(axis=0)
     for k, pair in enumerate(correction.pairs):
         # Where the other pairs' local model puts this hand POI (leave-one-out).
-        others = [j for j in range(len(correction.pairs)) if j != k]
-        if len(others) >= 2:
+        others_all = [j for j in range(len(correction.pairs)) if j != k]
+        nearest = np.argsort(np.abs(times_all - times_all[k]), kind="stable")
+        others = [int(j) for j in nearest if j != k][:window]
+        if len(others_all) >= 2:
             local_model = fit_local(
                 H_pairs[others],
                 O_pairs[others],
@@ -325,6 +333,7 @@ def assess(
                 neighbours=rp.local_pairs,
                 scale=rp.kernel_width,
                 fallback=fallback,
+                pivot=(H_sum - H_pairs[k]) / len(others_all),
             )
             predicted = local_model.transform(H_pairs[k : k + 1], np.array([pair_t[k]]))[0]
         else:
