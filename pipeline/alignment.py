@@ -120,23 +120,27 @@ def fit_world_to_base(world: ArrayLike, base: ArrayLike) -> Alignment:
 def align_touches(
     world: ArrayLike, tops: ArrayLike, prior_yaw: float
 ) -> tuple[Alignment, list[int]]:
-    """Fit with the touched cubes unknown: which of ``tops`` (M, 3) each touch (N, 3) was.
+    """Fit with the touched cubes unknown: which cube each touch (N, 3) was.
 
-    Every assignment of distinct cubes to the touches is fitted; the best rms wins, and
-    among assignments within 5 mm of it the heading nearest ``prior_yaw`` (two touches
-    fit equally well both ways round, 180° apart). Returns the fit and the cube index
-    of each touch.
+    ``tops`` are the M cubes' tops, (M, 3), or per touch (N, M, 3) — where each cube was
+    just before that touch (NaN: not seen then). Every assignment of distinct cubes to
+    the touches is fitted; the best rms wins, and among assignments within 5 mm of it
+    the heading nearest ``prior_yaw`` (two touches fit equally well both ways round,
+    180° apart). Returns the fit and the cube index of each touch.
     """
     w = np.array(world, dtype=np.float64, ndmin=2)
-    t = np.array(tops, dtype=np.float64, ndmin=2)
-    if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] < w.shape[0]:
-        raise PipelineInputError(
-            f"touches: {w.shape[0]} touches but {t.shape[0] if t.ndim == 2 else 0} cubes seen"
-        )
+    t = np.array(tops, dtype=np.float64)
+    if t.ndim == 2:
+        t = np.broadcast_to(t, (w.shape[0], *t.shape))
+    if t.ndim != 3 or t.shape[0] != w.shape[0] or t.shape[2] != 3 or t.shape[1] < w.shape[0]:
+        raise PipelineInputError(f"touches: {w.shape[0]} touches but cube tops of shape {t.shape}")
     fits = []
-    for order in itertools.permutations(range(t.shape[0]), w.shape[0]):
-        fit = fit_world_to_base(w, t[list(order)])
-        fits.append((fit, list(order)))
+    for order in itertools.permutations(range(t.shape[1]), w.shape[0]):
+        base = t[np.arange(w.shape[0]), list(order)]
+        if np.all(np.isfinite(base)):
+            fits.append((fit_world_to_base(w, base), list(order)))
+    if not fits:
+        raise PipelineInputError("touches: no cube seen near every touch")
     best = min(f.rms for f, _ in fits)
     near = [(f, o) for f, o in fits if f.rms <= best + 0.005]
 

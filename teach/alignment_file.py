@@ -4,8 +4,8 @@ The operator touches the tops of two or three cubes with the tool tip and presse
 session keeps the press times (stream times of ``raw/``). :func:`measure` runs the
 inertial estimate on ``raw/imu.csv`` in the IMU world frame (``world2base`` = identity),
 takes the tip at each press, and fits it to the camera's cube tops
-(:func:`pipeline.alignment.align_touches`; a cube's top = the median of its detections
-before the last touch + half a cube side up — the tool hides the marker while touching).
+(:func:`pipeline.alignment.align_touches`; a cube's top = the median of its last detections
+before the press + half a cube side up — the tool hides the marker while touching).
 
 Stored twice (:func:`store`): in ``take.json`` ``alignment`` (the take's own) and in
 ``<logs>/alignment.json`` (the latest, reused by a take that skips the touches,
@@ -32,26 +32,34 @@ from teach import take as take_io
 from teach.errors import TakeError
 
 LOGS_FILE = "alignment.json"
+LAST_SEEN = 5  # a cube's top for a touch: the median of its last detections before it
 
 
 def touch_alignment(
     tips_world: FloatArray,
+    touches: Sequence[float],
     objects: FloatArray,
-    until: float,
     cube_side: float,
     prior_yaw: float,
 ) -> tuple[Alignment, list[int]]:
-    """Fit the touched tips (N, 3) to the tops of the cubes seen before ``until``.
+    """Fit the touched tips (N, 3) at ``touches`` (s) to the tops of the cubes seen.
 
-    ``objects`` are ``raw/objects.csv`` rows (t, id, x, y, z); returns the fit and the
+    ``objects`` are ``raw/objects.csv`` rows (t, id, x, y, z); each cube's top for a
+    touch is the median of its last ``LAST_SEEN`` detections before the press (where it
+    rests then; the tool hides the marker while touching it). Returns the fit and the
     marker id of each touch.
     """
-    seen = objects[objects[:, 0] <= until]
-    ids = sorted({int(i) for i in seen[:, 1]})
-    if not ids:
+    ids = sorted({int(i) for i in objects[:, 1]})
+    tops = np.full((len(touches), len(ids), 3), np.nan)
+    for n, t in enumerate(touches):
+        before = objects[objects[:, 0] <= t]
+        for m, marker_id in enumerate(ids):
+            rows = before[before[:, 1] == marker_id, 2:5][-LAST_SEEN:]
+            if rows.shape[0]:
+                tops[n, m] = cube_tops(np.median(rows, axis=0), cube_side)[0]
+    if not np.any(np.isfinite(tops)):
         raise PipelineInputError("touches: no cube seen by the camera before the touches")
-    centres = np.array([np.median(seen[seen[:, 1] == i, 2:5], axis=0) for i in ids])
-    fit, order = align_touches(tips_world, cube_tops(centres, cube_side), prior_yaw)
+    fit, order = align_touches(tips_world, tops, prior_yaw)
     return fit, [ids[k] for k in order]
 
 
@@ -77,7 +85,7 @@ def measure(
     """The alignment of the touches at ``touches`` (stream times), as stored."""
     objects = session.read_raw_numeric(folder, session.OBJECTS_FILE, session.OBJECT_COLUMNS)
     tips = tips_at(folder, touches, params, calibration_start)
-    fit, cubes = touch_alignment(tips, objects, max(touches), cube_side, params.world2base.yaw)
+    fit, cubes = touch_alignment(tips, touches, objects, cube_side, params.world2base.yaw)
     return as_json(fit, touches, tips, cubes)
 
 

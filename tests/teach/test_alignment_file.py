@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pipeline.inertial import InertialParams
 from teach import alignment_file, session
 from teach.errors import TakeError
 
@@ -30,7 +31,7 @@ def test_touches_are_fitted_to_the_tops_of_the_cubes_seen(tmp_path: Path) -> Non
     tops = np.array([[0.70, 0.05, 0.030], [0.62, -0.04, 0.030]])  # touched 7, then 3
     c, s = math.cos(yaw), math.sin(yaw)
     tips = (tops - offset) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-    fit, cubes = alignment_file.touch_alignment(tips, objects_rows(), 2.5, 0.030, math.pi)
+    fit, cubes = alignment_file.touch_alignment(tips, [2.1, 2.5], objects_rows(), 0.030, math.pi)
     assert cubes == [7, 3]
     assert fit.yaw == pytest.approx(yaw, abs=0.02)
     assert fit.rms < 0.002
@@ -49,7 +50,7 @@ def test_touches_are_fitted_to_the_tops_of_the_cubes_seen(tmp_path: Path) -> Non
 
 def test_no_cube_seen_before_the_touches_is_named() -> None:
     with pytest.raises(ValueError, match="no cube seen"):
-        alignment_file.touch_alignment(np.zeros((2, 3)), objects_rows(), -1.0, 0.03, 0.0)
+        alignment_file.touch_alignment(np.zeros((2, 3)), [-5.0, -4.0], objects_rows(), 0.03, 0.0)
 
 
 def test_a_malformed_stored_alignment_is_named(tmp_path: Path) -> None:
@@ -58,3 +59,21 @@ def test_a_malformed_stored_alignment_is_named(tmp_path: Path) -> None:
     with pytest.raises(TakeError, match="not an alignment"):
         alignment_file.reuse(tmp_path / "t", tmp_path)
     assert alignment_file.reuse(tmp_path / "t", tmp_path / "nothing") is None
+
+
+def test_the_simulated_arm_touching_cubes_recovers_the_world_to_base(tmp_path: Path) -> None:
+    """The inertial estimate of a simulated arm at its two pick presses (Table I task 3)."""
+    cell = session.SimulatedCell.table_task(3, 0, controls=False)
+    with session.Recorder(tmp_path) as recorder:
+        for sample in cell.samples:
+            recorder.write(sample)
+    presses = [s.t for s in cell.samples if s.stream == "trigger" and s.row[1]]
+    params = InertialParams()
+    alignment = alignment_file.measure(tmp_path, presses, params, cell.calibration_start, 0.03)
+    truth = params.world2base  # the simulated operator stands where the config says
+    # The tip pinches a cube at its centre, half a side below the top the fit aims at,
+    # and the inertial tip is 3–6 cm off: the heading within 10°, the offset within 8 cm.
+    assert abs(math.remainder(alignment["yaw_rad"] - truth.yaw, 2 * math.pi)) < math.radians(10)
+    assert np.linalg.norm(np.subtract(alignment["translation"], truth.translation)) < 0.08
+    assert 0.0 < alignment["rms_m"] < 0.06
+    assert len({t["cube_id"] for t in alignment["touches"]}) == 2

@@ -12,9 +12,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import can
 import cv2
 import numpy as np
 import pytest
@@ -24,20 +27,75 @@ from drivers.camera.intrinsics import Intrinsics
 from drivers.camera.twin import TableRenderer
 from drivers.imu.twin import AwindaStationTwin, still_mtws
 from drivers.trigger.config_trigger import CanTriggerConfig
-from drivers.trigger.twin import CanToolTwin, switch_samples
+from drivers.trigger.twin import CanToolTwin
 from pipeline.inertial import InertialParams, estimate
 from teach import alignment_file, session
 from teach import take as take_io
 from teach.cli import main
-from teach.session import double_press
 
 CUBES = ((3, np.array([0.62, -0.04, 0.015])), (7, np.array([0.70, 0.05, 0.015])))
 FPS = 15.0
 VIDEO_S = 12.0  # s of video (the session stops reading it at the end of the take)
-TOUCHES = (3.6, 4.2)  # s after the twins start: presses on two cube tops (calibration)
-DOUBLE_START = 6.0  # s: the operator double presses (armed by then: touches time out)
-PINCH = (6.8, 7.3)  # s, one press of the pinch inside the take
-DOUBLE_STOP = 8.1  # s
+PRESS = 0.15  # s, one press of the operator's finger
+TIMEOUT = 30.0  # s, the longest the test waits for the session to reach a step
+
+
+class Operator:
+    """The tool twin's frames on the virtual bus (50 Hz and on each change), pressed as
+    the session asks: the test reads the session's log and acts, as an operator would.
+
+    Frames are the tool twin's (:meth:`CanToolTwin.frame`), stamped with this host's
+    monotonic clock.
+    """
+
+    def __init__(self, channel: str) -> None:
+        self.encoder = CanToolTwin(CanTriggerConfig(interface="virtual", channel=channel), [])
+        self.bus = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+        self.pressed = False
+        self.counter = 0
+        self.stop = threading.Event()
+        self.lock = threading.Lock()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _send(self) -> None:
+        with self.lock:
+            self.counter += 1
+            self.bus.send(self.encoder.frame(time.monotonic(), self.pressed, self.counter))
+
+    def _run(self) -> None:
+        while not self.stop.wait(0.02):
+            self._send()
+
+    def press(self, hold: float = PRESS) -> None:
+        for state, wait in ((True, hold), (False, 0.0)):
+            self.pressed = state
+            self._send()
+            time.sleep(wait)
+
+    def double_press(self) -> None:
+        self.press(0.12)
+        time.sleep(0.18)
+        self.press(0.12)
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=2.0)
+        self.bus.shutdown()
+
+
+def wait_for(folder: Path, text: str) -> None:
+    """Until the session's log has an entry whose state or text contains ``text``."""
+    deadline = time.monotonic() + TIMEOUT
+    path = folder / session.SESSION_FILE
+    while time.monotonic() < deadline:
+        if path.is_file():
+            for line in path.read_text().splitlines():
+                entry = json.loads(line) if line.endswith("}") else {}
+                if text in entry.get("state", "") + " " + entry.get("text", ""):
+                    return
+        time.sleep(0.05)
+    raise AssertionError(f"the session never logged {text!r}")
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +129,7 @@ def overrides(imu_port: str, video: Path, channel: str) -> list[str]:
         "imu.backend=xbus", f'imu.port="{imu_port}"', "imu.rtscts=false",
         "trigger.backend=can", "trigger.can.interface=virtual", f'trigger.can.channel="{channel}"',
         "camera.source=opencv", f'camera.device="{video}"', f"camera.rate={FPS}",
-        "session.health_window=1.0", "session.calibration_hold=1.0", "session.touch_timeout=1.5",
+        "session.health_window=1.0", "session.calibration_hold=1.0", "session.touch_timeout=1.0",
     ]  # fmt: skip
     return [a for s in sets for a in ("--set", s)]
 
@@ -83,20 +141,31 @@ def test_session_records_the_twins_through_the_drivers(
     stored = {"yaw_rad": 3.0, "translation": [1.2, -0.1, 0.4], "rms_m": 0.004,
               "residuals_m": [0.004, 0.004], "touches": [], "take_id": "earlier"}  # fmt: skip
     (tmp_path / alignment_file.LOGS_FILE).write_text(json.dumps(stored))
-    script = [
-        *[(t, True) for t in TOUCHES], *[(t + 0.2, False) for t in TOUCHES],
-        *double_press(DOUBLE_START), (PINCH[0], True), (PINCH[1], False),
-        *double_press(DOUBLE_STOP),
-    ]  # fmt: skip
-    tool_cfg = CanTriggerConfig(interface="virtual", channel=channel)
-    samples = switch_samples(script, DOUBLE_STOP + 3.0, seed=2)
-    with CanToolTwin(tool_cfg, samples, realtime=True) as tool:
-        tool.start()
-        code = main(
-            ["session", "--logs", str(tmp_path), "--take-id", "t1",
-             *overrides(station.port, video, channel)]
-        )  # fmt: skip
     folder = tmp_path / "t1"
+    operator = Operator(channel)
+    codes: list[int] = []
+    command = ["session", "--logs", str(tmp_path), "--take-id", "t1",
+               *overrides(station.port, video, channel)]  # fmt: skip
+    runner = threading.Thread(target=lambda: codes.append(main(command)), daemon=True)
+    runner.start()
+    try:
+        wait_for(folder, "touch the tops")
+        operator.press()  # on a cube top
+        time.sleep(0.4)
+        operator.press()  # on another
+        wait_for(folder, "armed")
+        time.sleep(0.3)
+        operator.double_press()
+        wait_for(folder, "recording")
+        time.sleep(0.4)
+        operator.press(0.4)  # the pinch
+        time.sleep(0.4)
+        operator.double_press()
+        runner.join(TIMEOUT)
+    finally:
+        operator.close()
+    assert codes, "the session did not end"
+    code = codes[0]
     meta = session.read_take_json(folder)
     health = meta["health"]
     # Every device answered: three IMUs near 100 Hz with nothing dropped, the camera
@@ -124,7 +193,6 @@ def test_session_records_the_twins_through_the_drivers(
     # press; the pinch is inside it and lasts what the tool sent.
     start, stop = meta["recording_start"], meta["recording_stop"]
     assert presses[3] < start < presses[4] < stop <= presses[5]
-    assert stop - start == pytest.approx(DOUBLE_STOP - (DOUBLE_START + 0.3 + 0.12), abs=0.05)
     assert meta["take_t0"] == start and meta["calibration_start"] < start
     states = [
         json.loads(line)["state"]
