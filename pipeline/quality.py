@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.robust.hand_events import HandEvent, trigger_events
-from pipeline.robust.local import fit_local
+from pipeline.robust.local import fit_local, time_window
 from pipeline.robust.model import HeadingOffset
 from pipeline.robust.pairing import kinds_match, time_gap
 from pipeline.robust.params import RobustParams
@@ -316,14 +316,12 @@ def assess(
     # The local model at a time depends only on the pairs nearest in time (see
     # pipeline.robust.method._leave_one_out): fit each leave-one-out model to those, about
     # the pivot of all the others, for the same prediction in linear time.
-    window = 4 * max(2, rp.local_pairs) + 4
     times_all = np.array(pair_t, dtype=np.float64)
     H_sum = H_pairs.sum(axis=0)
     for k, pair in enumerate(correction.pairs):
         # Where the other pairs' local model puts this hand POI (leave-one-out).
         others_all = [j for j in range(len(correction.pairs)) if j != k]
-        nearest = np.argsort(np.abs(times_all - times_all[k]), kind="stable")
-        others = [int(j) for j in nearest if j != k][:window]
+        others = time_window(times_all, float(times_all[k]), rp.local_pairs, k)
         if len(others_all) >= 2:
             local_model = fit_local(
                 H_pairs[others],

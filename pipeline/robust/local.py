@@ -103,6 +103,22 @@ class LocalModel:
         return HandTrajectory(t=hand.t.copy(), p=self.apply(hand.p, hand.t))
 
 
+def time_window(times: FloatArray, t: float, neighbours: int, exclude: int | None) -> list[int]:
+    """The pairs a local model's value at time ``t`` depends on, ``exclude`` left out.
+
+    The value at ``t`` interpolates the two knots around ``t``; each knot's model is fitted
+    to its ``neighbours`` pairs nearest in time, a run of consecutive pairs. So the pairs
+    within ``neighbours + 1`` places of ``t`` in time order are all it can depend on (one
+    place more on each side covers ties); a fit to just those gives the same value.
+    """
+    order = np.argsort(times, kind="stable")
+    if exclude is not None:
+        order = order[order != exclude]
+    position = int(np.searchsorted(times[order], t))
+    reach = max(2, neighbours) + 1
+    return [int(j) for j in order[max(0, position - reach) : position + reach]]
+
+
 def fit_local(
     H: FloatArray,
     Ob: FloatArray,

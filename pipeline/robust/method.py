@@ -24,7 +24,7 @@ import numpy as np
 
 from pipeline.errors import PipelineInputError
 from pipeline.robust.hand_events import HandEvent, position_only_events, trigger_events
-from pipeline.robust.local import LocalModel, fit_local
+from pipeline.robust.local import LocalModel, fit_local, time_window
 from pipeline.robust.model import HeadingOffset, robust_fit
 from pipeline.robust.pairing import (
     assign,
@@ -114,13 +114,13 @@ def _leave_one_out(
     # ``local_pairs`` pairs, so each leave-one-out model is fitted to the pairs nearest in
     # time (about the pivot of all the others, as the full fit would): the same
     # prediction at t, in linear rather than quadratic time over a long take.
-    window = 4 * max(2, rp.local_pairs) + 4
     pair_times = np.array([times[a] for a, _ in pairs])
     pair_sum = H[[a for a, _ in pairs]].sum(axis=0)
     for a in range(H.shape[0]):
         if a in paired:
-            nearest = np.argsort(np.abs(pair_times - times[a]), kind="stable")
-            others = [pairs[k] for k in nearest if pairs[k][0] != a][:window]
+            own = next(k for k, pair in enumerate(pairs) if pair[0] == a)
+            window = time_window(pair_times, float(times[a]), rp.local_pairs, own)
+            others = [pairs[k] for k in window]
             pivot = (pair_sum - H[a]) / (len(pairs) - 1)
             local = _local_model(events, eligible, others, model, H, Ob, rp, pivot)
         else:
