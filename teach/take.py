@@ -79,6 +79,18 @@ def _numeric(
 ) -> FloatArray:
     """Parse ``columns`` of every row as finite floats, naming the first bad cell."""
     index = [header.index(name) for name in columns]
+    width = len(header)
+    if all(len(row) == width for row in rows):
+        # Fast path: numpy parses the whole table; any failure falls through to the
+        # cell-by-cell loop below, which names the first bad cell.
+        try:
+            table = np.array(rows, dtype=np.str_)[:, index]
+            values = np.char.strip(table).astype(np.float64)
+        except ValueError:
+            pass
+        else:
+            if np.all(np.isfinite(values)):
+                return values
     out = np.empty((len(rows), len(columns)), dtype=np.float64)
     for r, row in enumerate(rows):
         line = r + 2
