@@ -84,7 +84,23 @@ def draw_spec(seed: int) -> TakeSpec:
 
 
 def plan_for(spec: TakeSpec, rng: np.random.Generator) -> TaskPlan:
-    """Layout and moves of ``spec``; the first cube's last move is the put-back one."""
+    """Layout and moves of ``spec``; the first cube's last move is the put-back one.
+
+    A layout where other cubes block every earlier spot of the put-back cube cannot hold
+    the put-back; such a layout is drawn again (from the same generator, so a seed still
+    gives one take).
+    """
+    for _ in range(PLAN_ATTEMPTS):
+        plan, put_back_done = _plan_once(spec, rng)
+        if put_back_done or not spec.put_back:
+            return plan
+    raise RuntimeError(f"no layout holds the put-back of {spec} in {PLAN_ATTEMPTS} draws")
+
+
+PLAN_ATTEMPTS = 100
+
+
+def _plan_once(spec: TakeSpec, rng: np.random.Generator) -> tuple[TaskPlan, bool]:
     ids = [int(i) for i in rng.choice(np.arange(1, 50), size=spec.n_cubes, replace=False)]
     cubes: dict[int, FloatArray] = {}
     for cube_id in ids:
@@ -99,6 +115,7 @@ def plan_for(spec: TakeSpec, rng: np.random.Generator) -> TaskPlan:
     current = dict(cubes)
     history: dict[int, list[FloatArray]] = {c: [p] for c, p in cubes.items()}
     last_of_lead = max(i for i, c in enumerate(order) if c == ids[0]) if spec.put_back else -1
+    put_back_done = False
     moves: list[Move] = []
     for index, cube_id in enumerate(order):
         others = [p for c, p in current.items() if c != cube_id]
@@ -114,6 +131,7 @@ def plan_for(spec: TakeSpec, rng: np.random.Generator) -> TaskPlan:
                 moved = np.linalg.norm(p[:2] - current[cube_id][:2]) >= MIN_MOVE
                 if inside and clear and moved:
                     target = p
+                    put_back_done = True
                     break
         if target is None:
             for _ in range(10_000):
@@ -124,7 +142,8 @@ def plan_for(spec: TakeSpec, rng: np.random.Generator) -> TaskPlan:
         moves.append(Move(cube_id=cube_id, target=target))
         current[cube_id] = target
         history[cube_id].append(target)
-    return TaskPlan(cubes=cubes, moves=moves, extra_pauses=spec.hesitations, min_move=MIN_MOVE)
+    plan = TaskPlan(cubes=cubes, moves=moves, extra_pauses=spec.hesitations, min_move=MIN_MOVE)
+    return plan, put_back_done
 
 
 def random_take(seed: int, noise: NoiseModel) -> tuple[TakeSpec, SimulatedTake]:
