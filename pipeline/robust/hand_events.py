@@ -94,21 +94,30 @@ def trigger_events(
         # Neighbouring changes (a quick re-grasp) bound the span at the midpoints.
         lo = 0.5 * (change_t[k - 1] + t_change) if k > 0 else -np.inf
         hi = 0.5 * (t_change + change_t[k + 1]) if k + 1 < change_t.shape[0] else np.inf
-        near = np.abs(hand.t - t_change) <= params.event_window
+        # Only the samples between the neighbouring changes (and the event window) matter:
+        # work on that stretch of the (time-ordered) trajectory, not the whole take.
+        j0 = int(np.searchsorted(hand.t, min(lo, t_change - params.event_window), "left"))
+        j1 = int(np.searchsorted(hand.t, max(hi, t_change + params.event_window), "right"))
+        t_part, p_part = hand.t[j0:j1], hand.p[j0:j1]
+        near = np.abs(t_part - t_change) <= params.event_window
         if not np.any(near):
-            near = np.abs(hand.t - t_change) == np.min(np.abs(hand.t - t_change))
-        P: FloatArray = hand.p[near].mean(axis=0)
+            whole = np.abs(hand.t - t_change)
+            P: FloatArray = hand.p[whole == np.min(whole)].mean(axis=0)
+            near = np.abs(t_part - t_change) == np.min(whole)
+        else:
+            P = p_part[near].mean(axis=0)
         # The dwell: the samples around the change that stay within dwell_radius of P,
         # horizontally — a cube is on its spot until carried off its footprint; lifting
         # and lowering it are part of the dwell.
-        inside = (np.linalg.norm(hand.p[:, :2] - P[:2], axis=1) < params.dwell_radius) | near
-        inside &= (hand.t >= lo) & (hand.t <= hi)
+        inside = (np.linalg.norm(p_part[:, :2] - P[:2], axis=1) < params.dwell_radius) | near
+        inside &= (t_part >= lo) & (t_part <= hi)
         centre = int(np.argmin(np.abs(hand.t - t_change)))
         a = b = centre
-        while a > 0 and inside[a - 1]:
-            a -= 1
-        while b + 1 < hand.t.shape[0] and inside[b + 1]:
-            b += 1
+        if j0 <= centre < j1:
+            while a > j0 and inside[a - 1 - j0]:
+                a -= 1
+            while b + 1 < j1 and inside[b + 1 - j0]:
+                b += 1
         s, e = min(float(hand.t[a]), float(t_change)), max(float(hand.t[b]), float(t_change))
         events.append(
             HandEvent(
