@@ -21,7 +21,6 @@ two touches, or a fit that fails, reuse the stored alignment (else the configure
 from __future__ import annotations
 
 import argparse
-import shutil
 import time
 from datetime import UTC, datetime
 from pathlib import Path
@@ -33,7 +32,7 @@ from drivers.camera.config_camera import CameraConfig
 from pipeline.errors import PipelineInputError
 from pipeline.inertial import InertialParams
 from teach import __version__, alignment_file, session
-from teach.commands.session import _ask, finish_take, open_keyboard, status_view
+from teach.commands.session import _ask, interrupted, open_keyboard, settle_take, status_view
 from teach.config import Config, load_config
 from teach.config_session import SessionConfig
 from teach.errors import TeachError
@@ -285,16 +284,9 @@ def run_live(args: argparse.Namespace, console: Console) -> int:
             machine.go(State.ARMED, f"redo (attempt {attempt + 1})")
         cell.close()
         recorder.close()
-        if answer == "d":
-            machine.go(State.DONE, "take discarded")
-            shutil.rmtree(folder)
-            console.print(f"discarded {folder}")
-            return 1
-        return finish_take(folder, config, args, machine, keyboard, console)
+        return settle_take(answer, folder, config, args, machine, keyboard, console)
     except KeyboardInterrupt:
-        machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
-        console.print(f"interrupted; the raw streams are kept in {folder / session.RAW}")
-        return 130
+        return interrupted(folder, machine, console)
     finally:
         cell.close()
         recorder.close()

@@ -248,21 +248,39 @@ def run(args: argparse.Namespace) -> int:
                 continue
             break
         recorder.close()
-        if answer == "d":
-            machine.go(State.DONE, "take discarded")
-            shutil.rmtree(folder)
-            console.print(f"discarded {folder}")
-            return 1
-        return finish_take(folder, config, args, machine, keyboard, console)
+        return settle_take(answer, folder, config, args, machine, keyboard, console)
     except KeyboardInterrupt:
         recorder.close()
-        machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
-        console.print(f"interrupted; the raw streams are kept in {folder / session.RAW}")
-        return 130
+        return interrupted(folder, machine, console)
     finally:
         recorder.close()
         if keyboard is not None:
             keyboard.close()
+
+
+def settle_take(
+    answer: str,
+    folder: Path,
+    config: Config,
+    args: argparse.Namespace,
+    machine: StateMachine,
+    keyboard: Keyboard | None,
+    console: Console,
+) -> int:
+    """After keep/discard: delete a discarded take, or correct, review and replay a kept one."""
+    if answer == "d":
+        machine.go(State.DONE, "take discarded")
+        shutil.rmtree(folder)
+        console.print(f"discarded {folder}")
+        return 1
+    return finish_take(folder, config, args, machine, keyboard, console)
+
+
+def interrupted(folder: Path, machine: StateMachine, console: Console) -> int:
+    """Ctrl-C during a take: end the session, keep the raw streams (exit code 130)."""
+    machine.go(State.DONE, "interrupted (Ctrl-C); raw data kept")
+    console.print(f"interrupted; the raw streams are kept in {folder / session.RAW}")
+    return 130
 
 
 def finish_take(

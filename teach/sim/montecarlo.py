@@ -18,7 +18,7 @@ import numpy as np
 
 from pipeline.types import FloatArray
 from teach.sim.operator import perform
-from teach.sim.scene import CUBE_Z, MIN_CUBE_SPACING, TABLE_X, TABLE_Y, Move, TaskPlan
+from teach.sim.scene import CUBE_Z, MIN_CUBE_SPACING, TABLE_X, TABLE_Y, Move, TaskPlan, free_spot
 from teach.sim.sensors import NoiseModel
 from teach.sim.takes import SimulatedTake, simulate
 
@@ -39,14 +39,6 @@ class TakeSpec:
     put_back: bool  # a cube put back near an earlier spot
     hesitations: int
     target_duration: float  # s
-
-
-def _free(rng: np.random.Generator, occupied: list[FloatArray], spacing: float) -> FloatArray:
-    for _ in range(10_000):
-        p = np.array([rng.uniform(*TABLE_X), rng.uniform(*TABLE_Y), CUBE_Z])
-        if all(np.linalg.norm(p[:2] - q[:2]) >= spacing for q in occupied):
-            return p
-    raise RuntimeError("could not place a cube: table too crowded")
 
 
 def draw_spec(seed: int) -> TakeSpec:
@@ -104,7 +96,7 @@ def _plan_once(spec: TakeSpec, rng: np.random.Generator) -> tuple[TaskPlan, bool
     ids = [int(i) for i in rng.choice(np.arange(1, 50), size=spec.n_cubes, replace=False)]
     cubes: dict[int, FloatArray] = {}
     for cube_id in ids:
-        cubes[cube_id] = _free(rng, list(cubes.values()), MIN_CUBE_SPACING)
+        cubes[cube_id] = free_spot(rng, list(cubes.values()), MIN_CUBE_SPACING)
     remaining = [ids[i] for i, count in enumerate(spec.move_counts) for _ in range(count)]
     order: list[int] = []
     while remaining:
@@ -135,7 +127,7 @@ def _plan_once(spec: TakeSpec, rng: np.random.Generator) -> tuple[TaskPlan, bool
                     break
         if target is None:
             for _ in range(10_000):
-                target = _free(rng, others, MIN_CUBE_SPACING)
+                target = free_spot(rng, others, MIN_CUBE_SPACING)
                 if np.linalg.norm(target[:2] - current[cube_id][:2]) >= MIN_MOVE:
                     break
         assert target is not None

@@ -78,7 +78,8 @@ class TaskPlan:
     min_move: float = 0.10  # m, shortest move allowed when drawing targets
 
 
-def _free_spot(rng: np.random.Generator, occupied: list[FloatArray], spacing: float) -> FloatArray:
+def free_spot(rng: np.random.Generator, occupied: list[FloatArray], spacing: float) -> FloatArray:
+    """A random cube centre on the table at least ``spacing`` (m) from every ``occupied`` one."""
     for _ in range(10_000):
         p = np.array([rng.uniform(*TABLE_X), rng.uniform(*TABLE_Y), CUBE_Z])
         if all(np.linalg.norm(p[:2] - q[:2]) >= spacing for q in occupied):
@@ -107,7 +108,7 @@ def plan_moves(
     ids = [int(i) for i in rng.choice(np.arange(1, 50), size=n_objects, replace=False)]
     cubes: dict[int, FloatArray] = {}
     for cube_id in ids:
-        cubes[cube_id] = _free_spot(rng, list(cubes.values()), spacing)
+        cubes[cube_id] = free_spot(rng, list(cubes.values()), spacing)
     pending = [ids[i] for i, count in enumerate(move_counts) for _ in range(count)]
     order: list[int] = []
     remaining = list(pending)
@@ -123,7 +124,7 @@ def plan_moves(
     for cube_id in order:
         for _ in range(10_000):
             others = [p for c, p in current.items() if c != cube_id]
-            target = _free_spot(rng, others + used if fresh_spots else others, spacing)
+            target = free_spot(rng, others + used if fresh_spots else others, spacing)
             far_enough = np.linalg.norm(target[:2] - current[cube_id][:2]) >= max(min_move, spacing)
             if far_enough:
                 break
