@@ -19,7 +19,7 @@ from typing import Any, TypeVar
 from drivers.camera.config_camera import CameraConfig
 from drivers.imu.config_imu import ImuConfig
 from drivers.trigger.config_trigger import TriggerConfig
-from pipeline.inertial import InertialParams
+from pipeline.inertial_params import InertialParams
 from pipeline.params import PipelineParams
 from robot.config_robot import RobotConfig
 from teach.config_session import SessionConfig

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import lap
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from pipeline.robust.hand_events import HandEvent
 from pipeline.robust.model import HeadingOffset
@@ -184,7 +184,9 @@ def assign(cost: FloatArray, gate: float) -> list[tuple[int, int]]:
     """Minimum-cost one-to-one assignment where each side may stay unpaired at ``gate``.
 
     The (n_h + n_o) square matrix ``[[C, gate·I'], [gate·I', 0]]`` (off-diagonal dummies
-    infeasible) is solved with ``scipy.optimize.linear_sum_assignment``.
+    infeasible) is solved with ``lap.lapjv`` (Jonker–Volgenant). Not scipy's
+    ``linear_sum_assignment``: importing ``scipy.optimize`` costs 0.3–0.4 s, more than the
+    whole correction of a one-minute take, and the robust mode needs nothing else of it.
     """
     n_h, n_o = cost.shape
     if n_h == 0 or n_o == 0:
@@ -195,9 +197,7 @@ def assign(cost: FloatArray, gate: float) -> list[tuple[int, int]]:
     bottom_left = np.full((n_o, n_o), big)
     np.fill_diagonal(bottom_left, gate)
     full = np.block([[np.minimum(cost, big), top_right], [bottom_left, np.zeros((n_o, n_h))]])
-    rows, cols = linear_sum_assignment(full)
+    _, col_of_row, _ = lap.lapjv(full, extend_cost=False)
     return [
-        (int(r), int(c))
-        for r, c in zip(rows, cols, strict=True)
-        if r < n_h and c < n_o and cost[r, c] < gate
+        (int(r), int(c)) for r, c in enumerate(col_of_row[:n_h]) if c < n_o and cost[r, c] < gate
     ]

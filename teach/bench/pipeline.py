@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -63,48 +64,79 @@ def long_take(seconds: float, seed: int) -> Path:
     return folder
 
 
-MEASURE = """
-import resource, sys, time
-start = time.perf_counter()
-import teach.commands.correct, pipeline.paper, pipeline.robust
+WORK = """
+import sys, time
+import teach.commands.correct
 from teach.cli import main
-imported = time.perf_counter()
+start = time.perf_counter()
 code = main(["correct", sys.argv[1], "--out", sys.argv[2], "--mode", sys.argv[3]])
-done = time.perf_counter()
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(done - start, done - imported, peak, code)
+print(time.perf_counter() - start, code)
 """
+
+
+def timed_process(command: list[str]) -> tuple[float, float, int, str]:
+    """Run ``command``: (wall s, peak resident MB of that process, exit code, stderr tail)."""
+    with tempfile.TemporaryFile() as err:
+        start = time.perf_counter()
+        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(process.pid, 0)
+        wall = time.perf_counter() - start
+        process.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        tail = err.read().decode(errors="replace").strip()[-300:]
+    return wall, usage.ru_maxrss / 1024, process.returncode, tail
+
+
+def run_correct(folder: Path, mode: str, repeat: int) -> tuple[float, float, float, str]:
+    """``teach correct`` on a take in fresh processes: (wall s, own work s, peak MB, error).
+
+    The wall time (median of ``repeat`` runs) is the whole command as a user runs it —
+    interpreter start, imports, reading, correcting, the verdict, writing — timed from
+    outside; the work time is the command's own part, timed inside one more run.
+    """
+    out = folder / "out"
+    command = [sys.executable, "-m", "teach.cli", "correct", str(folder), "--out", str(out),
+               "--mode", mode]  # fmt: skip
+    runs = [timed_process(command) for _ in range(repeat)]
+    wall, peak = float(np.median([r[0] for r in runs])), max(r[1] for r in runs)
+    if runs[0][2] != 0:
+        return wall, math.nan, peak, runs[0][3]
+    inner = subprocess.run([sys.executable, "-c", WORK, str(folder), str(out), mode],
+                           capture_output=True, text=True, check=False)  # fmt: skip
+    work = float(inner.stdout.strip().splitlines()[-1].split()[0])
+    return wall, work, peak, ""
 
 
 def scaling(console: Console, lengths: tuple[float, ...], mode: str) -> None:
     table = Table(title=f"teach correct vs take length (fresh process each; {mode} mode)")
-    for column in ("take s", "hand samples", "process wall s", "correct s", "peak MB", "exit"):
+    for column in ("take s", "hand samples", "process wall s", "own work s", "peak MB"):
         table.add_column(column, justify="right")
-    walls: dict[float, tuple[int, float]] = {}
+    walls: dict[float, tuple[int, float, float]] = {}
     for seconds in lengths:
         folder = long_take(seconds, seed=int(seconds))
         samples = sum(1 for _ in (folder / "hand.csv").open()) - 1
-        out = folder / "out"
-        done = subprocess.run(
-            [sys.executable, "-c", MEASURE, str(folder), str(out), mode],
-            capture_output=True, text=True, check=False,
-        )  # fmt: skip
-        wall, work, peak_kb, code = done.stdout.strip().splitlines()[-1].split()
-        walls[seconds] = (samples, float(work))
-        table.add_row(f"{seconds:.0f}", str(samples), f"{float(wall):.2f}", f"{float(work):.2f}",
-                      f"{int(peak_kb) / 1024:.0f}", code)  # fmt: skip
-        if code != "0":
-            console.print(f"[red]{seconds:.0f} s take: {done.stderr.strip()[-300:]}[/red]")
+        wall, work, peak, error = run_correct(folder, mode, repeat=3 if seconds <= 300 else 1)
+        walls[seconds] = (samples, wall, work)
+        table.add_row(f"{seconds:.0f}", str(samples), f"{wall:.2f}", f"{work:.2f}",
+                      f"{peak:.0f}")  # fmt: skip
+        if error:
+            console.print(f"[red]{seconds:.0f} s take: {error}[/red]")
     console.print(table)
     console.print(
-        "process wall = interpreter start, imports (numpy, scipy, scikit-learn) and the "
-        "command; correct = reading the take, correcting, writing the results"
+        "process wall = median of 3 runs (1 for the longest take) of the whole command as "
+        "a user runs it (interpreter start, imports, reading, correcting, the verdict, "
+        "writing); own work = the same without start-up; peak MB = the process's largest "
+        "resident size"
     )
-    (n0, w0), (n1, w1) = walls[lengths[0]], walls[lengths[-1]]
+    (n0, w0, k0), (n1, w1, k1) = walls[lengths[0]], walls[lengths[-1]]
     nlogn = (n1 * math.log(n1)) / (n0 * math.log(n0))
     console.print(
-        f"growth {lengths[0]:.0f} s → {lengths[-1]:.0f} s: correct ×{w1 / w0:.1f} for "
-        f"×{n1 / n0:.1f} samples (n log n would be ×{nlogn:.1f})"
+        f"growth {lengths[0]:.0f} s → {lengths[-1]:.0f} s for ×{n1 / n0:.1f} samples "
+        f"(n log n would be ×{nlogn:.1f}): process wall ×{w1 / w0:.1f}, own work ×{k1 / k0:.1f}"
+    )
+    console.print(
+        f"targets: 60 s take < 0.5 s ({'met' if w0 < 0.5 else 'missed'}: {w0:.2f} s), "
+        f"1200 s take < 10 s and < 1 GB, growth ≤ n log n"
     )
 
 
@@ -114,5 +146,5 @@ def run(quick: bool) -> None:
     for mode in ("paper", "robust"):
         table_i(console, range(2) if quick else range(5), mode)
     console.print(f"[dim]Table I: {time.perf_counter() - start:.1f} s[/dim]")
-    for mode in ("paper", "robust"):
+    for mode in ("robust", "paper"):  # robust: the default of `teach correct`
         scaling(console, (60.0, 300.0) if quick else (60.0, 300.0, 1200.0), mode)
