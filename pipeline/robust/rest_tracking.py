@@ -23,7 +23,8 @@ Detections of a cube lying at one place can form several runs a little apart: th
 alone and the cube still in the pinch are seen under different conditions, each with its
 own systematic error. Consecutive runs closer than ``place_radius`` (a cube side: a cube
 displaced by less still covers its footprint, which is no move) are one place, at the
-mean of the runs' medians — independent views of the same place, averaged.
+median of all their detections — each frame counts once, so the long rest outweighs a
+short view of the cube still in the pinch, already lifted a little.
 """
 
 from __future__ import annotations
@@ -93,7 +94,7 @@ def cube_spots(object_id: int, t: FloatArray, p: FloatArray, params: RobustParam
     members: list[FloatArray] = [p[0]] if t.shape[0] else []
     for i in range(1, t.shape[0]):
         # The recent detections' median: robust to a stray detection, O(1) per step.
-        centre = np.median(np.array(members[-RECENT:]), axis=0)
+        centre = _median_rows(np.array(members[-RECENT:]))
         if np.linalg.norm(p[i] - centre) < params.rest_radius:
             members.append(p[i])
             continue
@@ -113,14 +114,15 @@ def cube_spots(object_id: int, t: FloatArray, p: FloatArray, params: RobustParam
                 continue
         merged.append((a, b))
     # Each merged run is one view of the cube lying still (alone, or in the still pinch);
-    # consecutive views closer than place_radius are one place, at the mean of the views.
-    views: list[tuple[int, int, FloatArray]] = []
+    # consecutive views closer than place_radius are one place, at the median of all the
+    # views' detections: the cube lies alone far longer than the pinch holds it still
+    # there, so a short in-pinch view (the cube already lifted a little) cannot pull it.
+    views: list[tuple[int, int, FloatArray, FloatArray]] = []
     for a, b in merged:
         seg = p[a : b + 1]
-        centre = np.median(seg, axis=0)
-        near = np.linalg.norm(seg - centre, axis=1) < params.rest_radius
-        views.append((a, b, np.median(seg[near], axis=0)))
-    groups: list[list[tuple[int, int, FloatArray]]] = []
+        near = seg[np.linalg.norm(seg - np.median(seg, axis=0), axis=1) < params.rest_radius]
+        views.append((a, b, np.median(near, axis=0), near))
+    groups: list[list[tuple[int, int, FloatArray, FloatArray]]] = []
     for view in views:
         if groups and np.linalg.norm(view[2] - groups[-1][0][2]) < params.place_radius:
             groups[-1].append(view)
@@ -133,10 +135,19 @@ def cube_spots(object_id: int, t: FloatArray, p: FloatArray, params: RobustParam
             last=group[-1][1],
             s=float(t[group[0][0]]),
             e=float(t[group[-1][1]]),
-            P=np.mean([view[2] for view in group], axis=0),
+            P=np.median(np.concatenate([view[3] for view in group]), axis=0),
         )
         for group in groups
     ]
+
+
+def _median_rows(a: FloatArray) -> FloatArray:
+    """Column-wise median of a few rows (``np.median`` costs ~10x more on tiny arrays)."""
+    ordered = np.sort(a, axis=0)
+    k = ordered.shape[0]
+    if k % 2:
+        return ordered[k // 2]
+    return 0.5 * (ordered[k // 2 - 1] + ordered[k // 2])
 
 
 def track_rests(objects: ObjectObservations, params: RobustParams, t_end: float) -> RestTracking:

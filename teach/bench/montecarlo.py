@@ -25,6 +25,7 @@ from rich.table import Table
 
 TITLE = "Monte Carlo: paper vs robust on random takes"
 MODES = ("paper", "robust")
+CAMERA = "camera alone"  # every event where the camera saw its cube (true pairs): the floor
 NOISES = ("paper", "hard")
 TAKES = 200  # per noise level
 QUICK_TAKES = 12
@@ -55,7 +56,7 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
     from pipeline.quality import assess
     from pipeline.types import HandTrajectory
     from teach.sim.montecarlo import random_take
-    from teach.sim.score import score_events, trajectory_rmse
+    from teach.sim.score import camera_alone, score_events, trajectory_rmse
     from teach.sim.sensors import NoiseModel
     from teach.sim.takes import truth_json
 
@@ -102,6 +103,18 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
                 seconds=time.perf_counter() - start,
             )
         out[mode] = result
+    camera = camera_alone(sim.demo, sim.objects)
+    out[CAMERA] = ModeResult(
+        success=camera.success,
+        strict=camera.strict_success,
+        errors=[float(e) for e in camera.horizontal],
+        rmse=float("nan"),
+        flagged=False,
+        verdict="—",
+        crashed=False,
+        seconds=0.0,
+        paired_right=True,
+    )
     return out
 
 
@@ -158,6 +171,10 @@ def _pct(value: float) -> str:
     return "—" if np.isnan(value) else f"{100 * value:.1f} %"
 
 
+def _mm(value: float) -> str:
+    return "—" if np.isnan(value) else f"{value:.1f} mm"
+
+
 def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
     """The side-by-side table: one column per (noise, mode)."""
     out = Table(title="Monte Carlo suite (random takes)")
@@ -171,15 +188,22 @@ def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
         ("strict success (all < 10 mm 3-D)", lambda s: _pct(s["strict"])),
         ("median event error", lambda s: f"{s['median_mm']:.1f} mm"),
         ("95th percentile event error", lambda s: f"{s['p95_mm']:.1f} mm"),
-        ("trajectory RMSE (median)", lambda s: f"{s['rmse_mm']:.1f} mm"),
+        ("trajectory RMSE (median)", lambda s: _mm(s["rmse_mm"])),
         ("failing takes flagged", lambda s: f"{_pct(s['flag_failing'])} of {s['failing']:.0f}"),
         ("succeeding takes flagged", lambda s: _pct(s["flag_passing"])),
         ("every event paired with its own cube", lambda s: _pct(s["paired_right"])),
         ("errors raised", lambda s: f"{s['crashed']:.0f}"),
         ("time per take", lambda s: f"{s['seconds']:.2f} s"),
     ]
+    methods_only = rows[6:]  # not defined for the camera's own error
     for name, fmt in rows:
-        out.add_row(name, *[fmt(summaries[key]) for key in keys])
+        out.add_row(
+            name,
+            *[
+                "—" if key[1] == CAMERA and (name, fmt) in methods_only else fmt(summaries[key])
+                for key in keys
+            ],
+        )
     return out
 
 
@@ -190,13 +214,14 @@ def run(quick: bool) -> None:
     summaries: dict[tuple[str, str], dict[str, float]] = {}
     for noise in NOISES:
         rows = run_suite(noise, n)
-        for mode in MODES:
+        for mode in (*MODES, CAMERA):
             summaries[(noise, mode)] = summarise(rows, mode)
-        worst = [
-            (row["seed"], row["duration"], row["moves"])
-            for row in rows
-            if not row["robust"].success
-        ]
-        if worst:
-            console.print(f"[dim]{noise} noise: robust fails on seeds {worst}[/dim]")
+        failed = [row for row in rows if not row["robust"].success]
+        own = [row["seed"] for row in failed if row[CAMERA].success]
+        if failed:
+            console.print(
+                f"[dim]{noise} noise: robust fails on {len(failed)} takes; on "
+                f"{len(failed) - len(own)} of them the camera's own view of some event is "
+                f"already 30 mm off; the method's own failures: seeds {own or 'none'}[/dim]"
+            )
     console.print(table(summaries))

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.types import HandTrajectory
+from pipeline.types import HandTrajectory, ObjectObservations
+from teach.sim.operator import Demonstration
 from teach.sim.scene import CUBE_SIDE
 
 SUCCESS_RADIUS = CUBE_SIDE  # m, horizontal
@@ -68,3 +69,36 @@ def trajectory_rmse(trajectory: HandTrajectory, true: HandTrajectory) -> float:
     """RMS 3-D error over the whole take, m."""
     got = position_at(trajectory, true.t)
     return float(np.sqrt(np.mean(np.sum((got - true.p) ** 2, axis=1))))
+
+
+def camera_alone(demo: Demonstration, objects: ObjectObservations) -> Score:
+    """The camera's own error at each event: the best any camera-based correction can do.
+
+    For each true pick (place), the median of the camera's detections of that cube while
+    it lay at the spot it leaves (reaches) — with the true pairs, so no method error —
+    compared with the true position. An event whose spot the camera never saw counts as
+    infinitely far. A correction that puts every event where the camera saw its cube
+    scores this; a take failing here fails for every method that trusts the camera.
+    """
+    horizontal, spatial = [], []
+    for event in demo.events:
+        held = demo.held[event.cube_id]
+        k = int(np.clip(np.searchsorted(demo.t, event.t), 0, len(demo.t) - 1))
+        # The rest next to the event: before a pick, after a place.
+        step = -1 if event.kind == "pick" else 1
+        i = k
+        while 0 <= i + step < len(demo.t) and held[i + step]:
+            i += step  # leave the pinch span the event bounds, if the index fell into it
+        j = i
+        while 0 <= j + step < len(demo.t) and not held[j + step]:
+            j += step
+        lo, hi = sorted((float(demo.t[i]), float(demo.t[j])))
+        seen = (objects.ids == event.cube_id) & (objects.t >= lo) & (objects.t <= hi)
+        if not np.any(seen):
+            horizontal.append(np.inf)
+            spatial.append(np.inf)
+            continue
+        d = np.median(objects.p[seen], axis=0) - event.position
+        horizontal.append(float(np.linalg.norm(d[:2])))
+        spatial.append(float(np.linalg.norm(d)))
+    return Score(horizontal=np.array(horizontal), spatial=np.array(spatial))

@@ -7,9 +7,10 @@ Error magnitudes follow the paper (section II-A and III-A):
   shoulder, growing slowly, plus an offset (where the body stands relative to the robot)
   and a small, slow tilt error; on top, millimetre noise from orientation jitter.
 - Camera object positions: error 0.1–18.8 mm at about 10 Hz. Pose estimation from one
-  marker is biased by the viewing geometry (a bias per resting place of a cube) with sub-
-  millimetre jitter; frames are missed at random and a cube under the hand or tool is not
-  seen; a carried cube is seen now and then, moving.
+  marker is biased by the viewing geometry (a bias per resting place of a cube, going
+  from one rest's to the next while the cube is carried) with sub-millimetre jitter;
+  frames are missed at random and a cube under the hand or tool is not seen; a carried
+  cube is seen now and then, moving.
 """
 
 from __future__ import annotations
@@ -123,6 +124,32 @@ def imu_hand_estimate(
     return HandTrajectory(t=demo.t.copy(), p=estimate), info
 
 
+def carried_bias(bias: FloatArray, held: np.ndarray, t: FloatArray) -> FloatArray:
+    """Pose bias (n, 3) while carried: from the bias of the rest left to that of the rest reached.
+
+    The bias of a marker's pose depends continuously on where and how it lies in the
+    image; in the pinch the cube goes from one rest's pose to the next, so its bias goes
+    from the one to the other (linearly in time). Rests keep their own bias.
+    """
+    out = np.array(bias, dtype=np.float64, copy=True)
+    n = held.shape[0]
+    i = 0
+    while i < n:
+        if not held[i]:
+            i += 1
+            continue
+        j = i
+        while j < n and held[j]:
+            j += 1
+        before = bias[i - 1] if i > 0 else (bias[j] if j < n else bias[i])
+        after = bias[j] if j < n else before
+        span = t[j] - t[i - 1] if i > 0 and j < n else 1.0
+        w = ((t[i:j] - t[i - 1]) / span)[:, None] if i > 0 and j < n else np.zeros((j - i, 1))
+        out[i:j] = (1.0 - w) * before + w * after
+        i = j
+    return out
+
+
 def camera_observations(
     demo: Demonstration, noise: NoiseModel, rng: np.random.Generator
 ) -> ObjectObservations:
@@ -144,27 +171,24 @@ def camera_observations(
         # A new bias each time the cube comes to rest somewhere (viewing geometry changes).
         rest_change = np.concatenate([[True], held[1:] != held[:-1]])
         segment = np.cumsum(rest_change)
-        bias = np.column_stack(
+        drawn = np.column_stack(
             [
                 rng.normal(0, noise.camera_bias, segment.max() + 1),
                 rng.normal(0, noise.camera_bias, segment.max() + 1),
                 rng.normal(0, noise.camera_bias_z, segment.max() + 1),
             ]
-        )[segment]
+        )
         # The paper measured 0.1–18.8 mm: a pose bias beyond its worst case is not drawn.
-        norm = np.linalg.norm(bias, axis=1, keepdims=True)
-        bias *= np.minimum(1.0, noise.camera_max_error / np.maximum(norm, 1e-12))
+        norm = np.linalg.norm(drawn, axis=1, keepdims=True)
+        drawn *= np.minimum(1.0, noise.camera_max_error / np.maximum(norm, 1e-12))
+        bias = carried_bias(drawn[segment], held, frame_t)
         horizontal = np.linalg.norm(tip[:, :2] - position[:, :2], axis=1)
         occluded = (
             (horizontal < noise.occlusion_radius) & (tip[:, 2] > position[:, 2] - 0.01) & ~held
         )
         seen = np.where(held, rng.random(len(index)) < noise.carried_seen, ~occluded)
         seen &= rng.random(len(index)) >= noise.camera_miss
-        measured = (
-            position
-            + np.where(held[:, None], 0.0, bias)
-            + rng.normal(0, noise.camera_jitter, position.shape)
-        )
+        measured = position + bias + rng.normal(0, noise.camera_jitter, position.shape)
         out_t.append(frame_t[seen])
         out_id.append(np.full(int(seen.sum()), cube_id, dtype=np.int64))
         out_p.append(measured[seen])

@@ -82,3 +82,15 @@ def test_one_spot_per_rest_whatever_the_durations(rests, seed):
     keep[[0, -1]] = True
     spots = cube_spots(1, t[keep], p[keep], PARAMS)
     assert len(spots) == len(kept)
+
+
+def test_a_short_view_of_the_cube_lifted_in_the_pinch_does_not_pull_its_spot():
+    # 6 s alone on the table at z = 15 mm, then 0.6 s still in the pinch 18 mm higher
+    # (another run: farther than rest_radius, within place_radius): one spot, at the rest.
+    rest = ([0.6, 0.1, 0.015], 6.0)
+    lifted = ([0.6, 0.1, 0.033], 0.6)
+    away = ([0.8, -0.1, 0.015], 4.0)
+    t, p, _ = _track([rest, lifted, away], gap=0.0)
+    spots = cube_spots(1, t, p, PARAMS)
+    assert len(spots) == 2
+    assert abs(spots[0].P[2] - 0.015) < 0.002
