@@ -11,6 +11,7 @@ Robustness comes from iteratively re-weighted least squares with Cauchy weights.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,24 +64,42 @@ def fit_heading_offset(H: FloatArray, Ob: FloatArray, w: FloatArray | None = Non
     if H.shape[0] == 0:
         return HeadingOffset(0.0, np.zeros(3))
     w = np.ones(H.shape[0]) if w is None else np.asarray(w, dtype=np.float64)
+    theta, T = _weighted_fit(H, Ob, w)
+    return HeadingOffset(theta, T)
+
+
+def _weighted_fit(H: FloatArray, Ob: FloatArray, w: FloatArray) -> tuple[float, FloatArray]:
+    """θ and T of :func:`fit_heading_offset` for ``n ≥ 1`` pairs.
+
+    Dot products only: this runs thousands of times on a few pairs each in a long take,
+    where numpy's reductions cost more than the arithmetic.
+    """
     w = w / w.sum()
     Hc, Oc = w @ H, w @ Ob
-    h, o = H[:, :2] - Hc[:2], Ob[:, :2] - Oc[:2]
-    cross = float(np.sum(w * (h[:, 0] * o[:, 1] - h[:, 1] * o[:, 0])))
-    dot = float(np.sum(w * (h[:, 0] * o[:, 0] + h[:, 1] * o[:, 1])))
-    theta = float(np.arctan2(cross, dot)) if H.shape[0] > 1 and np.hypot(cross, dot) > 0 else 0.0
-    model = HeadingOffset(theta, np.zeros(3))
-    return HeadingOffset(theta, Oc - model.R @ Hc)
+    hx, hy = H[:, 0] - Hc[0], H[:, 1] - Hc[1]
+    ox, oy = Ob[:, 0] - Oc[0], Ob[:, 1] - Oc[1]
+    cross = float(w @ (hx * oy - hy * ox))
+    dot = float(w @ (hx * ox + hy * oy))
+    theta = math.atan2(cross, dot) if H.shape[0] > 1 and math.hypot(cross, dot) > 0 else 0.0
+    c, s = math.cos(theta), math.sin(theta)
+    T = np.array([Oc[0] - (c * Hc[0] - s * Hc[1]), Oc[1] - (s * Hc[0] + c * Hc[1]), Oc[2] - Hc[2]])
+    return theta, T
 
 
 def robust_fit(
     H: FloatArray, Ob: FloatArray, scale: float, iterations: int = 10
 ) -> tuple[HeadingOffset, FloatArray]:
     """IRLS with Cauchy weights ``1 / (1 + (r/scale)²)``; returns the model and weights."""
+    H, Ob = np.asarray(H, dtype=np.float64), np.asarray(Ob, dtype=np.float64)
     w = np.ones(H.shape[0])
-    model = fit_heading_offset(H, Ob, w)
+    if H.shape[0] == 0:
+        return HeadingOffset(0.0, np.zeros(3)), w
+    theta, T = _weighted_fit(H, Ob, w)
     for _ in range(iterations):
-        r = np.linalg.norm(Ob - model.apply(H), axis=1)
-        w = 1.0 / (1.0 + (r / scale) ** 2)
-        model = fit_heading_offset(H, Ob, w)
-    return model, w
+        c, s = math.cos(theta), math.sin(theta)
+        dx = Ob[:, 0] - (c * H[:, 0] - s * H[:, 1] + T[0])
+        dy = Ob[:, 1] - (s * H[:, 0] + c * H[:, 1] + T[1])
+        dz = Ob[:, 2] - (H[:, 2] + T[2])
+        w = 1.0 / (1.0 + (dx * dx + dy * dy + dz * dz) / (scale * scale))
+        theta, T = _weighted_fit(H, Ob, w)
+    return HeadingOffset(theta, T), w
