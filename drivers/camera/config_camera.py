@@ -12,6 +12,17 @@ SOURCES = ("opencv", "twin", "ros")  # "ros": the robot's image topic, wired in 
 DOWN_QUAT_WXYZ = (0.0, math.sqrt(0.5), -math.sqrt(0.5), 0.0)
 
 
+# OpenCV's predefined marker dictionaries (``cv2.aruco.DICT_*``), listed so that loading
+# the configuration does not import OpenCV (a test checks the list against cv2.aruco).
+ARUCO_DICTIONARIES = frozenset(
+    [f"DICT_{bits}X{bits}_{n}" for bits in (4, 5, 6, 7) for n in (50, 100, 250, 1000)]
+    + ["DICT_ARUCO_ORIGINAL"]
+    + [f"DICT_APRILTAG_{name}" for name in ("16h5", "25h9", "36h10", "36h11")]
+    + [f"DICT_APRILTAG_{name}" for name in ("16H5", "25H9", "36H10", "36H11")]
+    + ["DICT_ARUCO_MIP_36h12", "DICT_ARUCO_MIP_36H12"]
+)
+
+
 @dataclass(frozen=True, kw_only=True)
 class ArucoConfig:
     """The markers on the cubes."""
@@ -22,9 +33,7 @@ class ArucoConfig:
     cube_side: float = 0.030  # m, the cube's edge (the centre is half of it behind the face)
 
     def __post_init__(self) -> None:
-        import cv2
-
-        if not self.dictionary.startswith("DICT_") or not hasattr(cv2.aruco, self.dictionary):
+        if self.dictionary not in ARUCO_DICTIONARIES:
             raise ValueError(f"unknown ArUco dictionary {self.dictionary!r}")
         if not 0 < self.marker_side <= self.cube_side:
             raise ValueError(f"marker_side must be in (0, cube_side], got {self.marker_side}")

@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 from drivers.camera.aruco import CubeMarkerDetector
-from drivers.camera.config_camera import ArucoConfig, CameraConfig, CameraToBase
+from drivers.camera.config_camera import (
+    ARUCO_DICTIONARIES,
+    ArucoConfig,
+    CameraConfig,
+    CameraToBase,
+)
 from drivers.camera.intrinsics import Intrinsics, load_intrinsics, save_intrinsics
 from drivers.camera.source import Frame, OpenCvSource
 from drivers.camera.tracker import CubeTracker
@@ -168,6 +173,10 @@ def test_intrinsics_round_trip_and_bad_files(tmp_path: Path) -> None:
     bad.write_text("%YAML:1.0\n---\nimage_width: 752\n")
     with pytest.raises(DriverInitError, match="camera_matrix"):
         load_intrinsics(bad)
+
+
+def test_the_dictionary_list_is_opencvs() -> None:
+    assert {n for n in dir(cv2.aruco) if n.startswith("DICT_")} == set(ARUCO_DICTIONARIES)
 
 
 def test_config_validation() -> None:
