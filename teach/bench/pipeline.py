@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -74,17 +73,28 @@ print(time.perf_counter() - start, code)
 """
 
 
+# Linux counts a child's resident memory from before its exec (a copy of its parent) in
+# its peak, so the command is started from this small launcher, not from the bench.
+LAUNCH = """
+import os, subprocess, sys, time
+with open(sys.argv[1], "wb") as err:
+    start = time.perf_counter()
+    process = subprocess.Popen(sys.argv[2:], stdout=subprocess.DEVNULL, stderr=err)
+    _, status, usage = os.wait4(process.pid, 0)
+    print(time.perf_counter() - start, usage.ru_maxrss, os.waitstatus_to_exitcode(status))
+"""
+
+
 def timed_process(command: list[str]) -> tuple[float, float, int, str]:
     """Run ``command``: (wall s, peak resident MB of that process, exit code, stderr tail)."""
-    with tempfile.TemporaryFile() as err:
-        start = time.perf_counter()
-        process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=err)
-        _, status, usage = os.wait4(process.pid, 0)
-        wall = time.perf_counter() - start
-        process.returncode = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        tail = err.read().decode(errors="replace").strip()[-300:]
-    return wall, usage.ru_maxrss / 1024, process.returncode, tail
+    with tempfile.NamedTemporaryFile(suffix=".err") as err:
+        done = subprocess.run(
+            [sys.executable, "-c", LAUNCH, err.name, *command],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        wall, peak_kb, code = done.stdout.split()
+        tail = Path(err.name).read_text(errors="replace").strip()[-300:]
+    return float(wall), int(peak_kb) / 1024, int(code), tail
 
 
 def run_correct(folder: Path, mode: str, repeat: int) -> tuple[float, float, float, str]:
