@@ -40,12 +40,15 @@ Measured
 --------
 The recorder's CPU (``getrusage`` of this process, all its threads, from the readers'
 start to the last row written) over the wall time of that stretch, split per thread from
-``/proc/self/task`` (sampled every 2 s; "other" holds rerun's own threads and the
-rest); its peak RSS; the twins' CPU apart. Dropped = samples the twins produced − rows
-in the raw files: per IMU segment (frames the station sent), camera frames (in the video
-vs. processed), cube detections (made by the tracker vs. rows), trigger changes
-(scripted vs. rows). A recorder too slow for the camera would not lose frames of the file
-but fall behind; frames not processed by the end of the tail count as dropped.
+``/proc/self/task`` (sampled every 2 s; the readers and the main loop by name, the rest —
+rerun's and the libraries' threads — by their thread names, and what threads used after
+their last sample in one row); its peak RSS (which includes the bench's own set-up:
+the script's takes and the imports); the twins' CPU apart (from their start signal).
+Dropped = samples the twins produced − rows in the raw files: per IMU segment (frames the
+station sent), camera frames (in the video vs. processed), cube detections (made by the
+tracker vs. rows), trigger changes (scripted vs. rows). A recorder too slow for the
+camera would not lose frames of the file but fall behind; frames not processed by the
+end of the tail count as dropped.
 """
 
 from __future__ import annotations
@@ -611,6 +614,9 @@ def _record_live(
         for tid, (comm, used) in threads.items():
             # The recording's share: what a thread used since the readers' start.
             used -= before.get(tid, ("", 0.0))[1]
+            # Threads named "python" besides the main one: rerun's native threads without
+            # a name (importing rerun starts them).
+            comm = "rerun's unnamed threads" if comm == "python" else comm
             name = names.get(tid, f"other: {comm}")
             per_thread[name] = per_thread.get(name, 0.0) + used
         per_thread["other: threads ended before the last sample"] = max(
