@@ -64,6 +64,17 @@ class _Clock:
             self.offset = time.monotonic() - device_t
         return device_t + self.offset - self.origin
 
+    def tie_wall_clock(self, device_t: float) -> None:
+        """Tie at a sample stamped on reception by the host's wall clock (if it is one).
+
+        python-can stamps frames with ``time.time()`` when the interface gives no
+        hardware time; for those the offset is exact, however long after reception the
+        reader looks. A stamp more than a second away from now is a device clock: the
+        offset is then taken at the first call, as for the other sensors.
+        """
+        if self.offset is None and abs(time.time() - device_t) < 1.0:
+            self.offset = time.monotonic() - time.time()
+
 
 @dataclass
 class HealthReport:
@@ -232,7 +243,9 @@ class LiveCell:
             event = self.trigger.read_event(0.1)
             frames = getattr(self.trigger, "frames", None)  # the CAN backend keeps them
             if not tied and frames:
-                clock(float(frames[0].timestamp))  # tie at the first frame, not the first event
+                first = float(frames[0].timestamp)  # tie at the first frame, not the first event
+                clock.tie_wall_clock(first)
+                clock(first)
                 tied = True
             if event is None:
                 continue

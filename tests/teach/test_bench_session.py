@@ -58,7 +58,7 @@ def test_bench_records_every_sample_of_the_twins(tmp_path: Path) -> None:
     # readers' start, just before the twins' start; the trigger's clock is tied to the
     # host's within the reader's 0.1 s wait).
     assert result.window is not None
-    assert START < result.window[0] < result.window[1] < script.stop_press + 0.25
+    assert START < result.window[0] < result.window[1] < script.stop_press + 0.05
     # Raw files and the rerun view exist; the CPU is split per thread.
     assert (folder / session.IMU_FILE).is_file()
     assert (folder / rerun_log.RECORDING_FILE).stat().st_size > 0
