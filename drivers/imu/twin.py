@@ -256,12 +256,17 @@ class AwindaStationTwin(Device):
         decoder = StreamDecoder(accept=FROM_HOST)
         started = time.monotonic()
         while not self._stop.is_set():
-            want_write = bool(self._out) or (
-                self.measuring.is_set() and self._next < self._frames_total()
-            )
+            pending = self.measuring.is_set() and self._next < self._frames_total()
+            timeout = 0.01
+            if pending and self.realtime and self._next > 0:
+                # Wait for the next frame's time rather than for a writable pty (always).
+                wait = started + self._next / self.update_rate - time.monotonic()
+                pending = wait <= 0
+                timeout = min(timeout, max(wait, 0.0))
+            want_write = bool(self._out) or pending
             try:
                 readable, writable, _ = select.select(
-                    [self._master], [self._master] if want_write else [], [], 0.01
+                    [self._master], [self._master] if want_write else [], [], timeout
                 )
             except (OSError, ValueError):
                 return

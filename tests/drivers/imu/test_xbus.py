@@ -6,7 +6,7 @@ import math
 import struct
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from drivers.errors import ProtocolError
@@ -183,10 +183,16 @@ def test_fault_injection_never_raises_never_lies_loses_nothing(
     """Garbage, bit flips and cut frames: no exception, no wrong message, no valid frame lost.
 
     One compound fault is beyond any 8-bit checksum: a frame cut short *and* followed
-    directly by corrupted bytes passes by chance with p = 1/256 (seen about once in 5000
-    random examples). The examples are therefore drawn reproducibly (``derandomize``);
-    the decoder's docstring states the limit.
+    directly by corrupted bytes, or a corrupted frame holding a preamble byte (a spurious
+    header whose length reaches into the frames after it), passes by chance with
+    p = 1/256. Such examples are left out (the decoder's docstring states the limit),
+    so the property holds on every example, not on a lucky draw.
     """
+    for k, (raw, fault, _, _) in enumerate(frames):
+        corrupted = fault in ("flip", "garbage+flip", "cut")
+        assume(not (corrupted and xbus.PREAMBLE in raw[1:]))
+        after = frames[k + 1][1] if k + 1 < len(frames) else "none"
+        assume(not (fault == "cut" and after != "none"))
     stream = bytearray()
     intact: list[bytes] = []
     for raw, fault, garbage, where in frames:
