@@ -202,11 +202,7 @@ def _imu_twin(script: Script, conn: Connection, go: Any, stop: Any) -> None:
     opened = [0.0]  # monotonic time of the first frame
 
     class GatedTwin(AwindaStationTwin):
-        """Streams nothing until the recorder's start, then the frames due by now.
-
-        The station twin's loop waits on the pty being writable while frames remain, which
-        in real time spins a core; offering only the frames due keeps its wait idle.
-        """
+        """Streams nothing until the recorder's start, then the frames due by now."""
 
         def _frames_total(self) -> int:
             if not gate.is_set():
