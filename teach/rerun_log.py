@@ -21,6 +21,7 @@ regenerates the view from them at any time (``teach reprocess``).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -600,8 +601,11 @@ def log_take_folder(
         logged.append(camera_raw.CAMERA_DIR)
     imu_path = folder / "raw" / "imu.csv"
     if imu_path.is_file():
+        # A take of the drivers stamps raw/ with stream time; take time 0 is take.json's
+        # take_t0 (the recording's start), as for hand.csv (teach.reprocess).
+        t0 = _take_t0(folder)
         for segment, series in read_imu_csv(imu_path).items():
-            log_imu(rec, segment, series)
+            log_imu(rec, segment, dataclasses.replace(series, t=series.t - t0))
         logged.append("raw/imu.csv")
     elif (decoded := imu_raw.read_imu_xbus(folder)) is not None:
         for segment, series in decoded.items():
@@ -619,6 +623,17 @@ def log_take_folder(
         rec.reset_time()
         logged.append("raw/session.jsonl")
     return logged
+
+
+def _take_t0(folder: Path) -> float:
+    """``take.json``'s ``take_t0`` (stream time of take time 0), 0 without one."""
+    path = folder / "take.json"
+    if not path.is_file():
+        return 0.0
+    try:
+        return float(json.loads(path.read_text()).get("take_t0", 0.0))
+    except (json.JSONDecodeError, TypeError, ValueError, AttributeError) as err:
+        raise TakeError(path, f"take_t0 unreadable: {err}") from None
 
 
 def write_take_recording(

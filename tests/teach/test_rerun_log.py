@@ -235,3 +235,29 @@ def test_view_finds_the_recording_or_names_what_is_missing(
     with pytest.raises(TakeError, match=r"recording\.rrd"):
         recording_path(tmp_path)
     assert main(["view", str(tmp_path)]) == 2
+
+
+def test_raw_imu_of_a_driver_take_is_on_take_time(tmp_path: Path) -> None:
+    # raw/ of a live take is stamped with stream time; take.json's take_t0 is take time 0.
+    folder = tmp_path / "live"
+    write_take(folder, simulate_table_task(1, 0))
+    write_imu_csv(folder, 50)
+    imu = folder / "raw" / "imu.csv"
+    lines = imu.read_text().splitlines()
+    shifted = [lines[0]] + [
+        f"{float(r.split(',')[0]) + 12.5:.2f},{r.split(',', 1)[1]}" for r in lines[1:]
+    ]
+    imu.write_text("\n".join(shifted) + "\n")
+    (folder / "take.json").write_text(json.dumps({"take_t0": 12.5}))
+    path = rerun_log.write_take_recording(folder)
+    times: list[float] = []
+    for chunk in rr.chunk.RrdReader(path).stream().collect().stream():
+        batch = chunk.to_record_batch()
+        if (
+            chunk.entity_path == f"/{rerun_log.IMU}/hand/acc"
+            and rerun_log.TAKE_TIME in batch.schema.names
+        ):
+            stamps = batch.column(rerun_log.TAKE_TIME).cast("int64").to_pylist()
+            times.extend(ns / 1e9 for ns in stamps)
+    assert times and min(times) == pytest.approx(0.0, abs=1e-6)
+    assert max(times) == pytest.approx(0.49, abs=1e-6)
