@@ -12,9 +12,11 @@ file                       content                                          rows
                            bottom-left; OpenCV's pixel centres)
 =========================  ===============================================  ==============
 
-Times are seconds of take time. Frames are kept at ``image_rate`` (the first frame of each
-``1 / image_rate`` interval), so a take folder stays small (about 30 kB per frame at JPEG
-quality 80); detections are kept for every frame. Both files are appended and flushed like
+Times are seconds of take time (of stream time in a take of the drivers, like the other
+raw streams: ``take.json``'s ``take_t0`` is take time 0). Frames are kept at
+``image_rate`` (the first frame of each ``1 / image_rate`` interval), so a take folder
+stays small (about 30 kB per frame at JPEG quality 80); detections are kept for every
+frame. Both files are appended and flushed like
 the other raw streams (:class:`teach.session.RawWriter`), so a killed recorder keeps them.
 """
 
@@ -79,10 +81,29 @@ class CameraRecorder:
             uv = np.asarray(corners, dtype=np.float64).reshape(4, 2)
             self._detections.write((f"{t:.4f}", int(marker_id), *(f"{v:.2f}" for v in uv.ravel())))
 
+    def tick(self) -> None:
+        """Flush both files if their last flush is a flush interval old."""
+        self._index.tick()
+        self._detections.tick()
+
+    def flush(self) -> None:
+        """Flush both files now."""
+        self._index.flush()
+        self._detections.flush()
+
     def close(self) -> None:
         """Flush and close both files."""
         self._index.close()
         self._detections.close()
+
+    def restart(self) -> None:
+        """Drop every frame kept so far (a redo of the take)."""
+        for path in (self.folder / CAMERA_DIR).glob("*.jpg"):
+            path.unlink()
+        self._index.restart()
+        self._detections.restart()
+        self._last_slot = None
+        self.frames = self.kept = 0
 
     def __enter__(self) -> CameraRecorder:
         return self

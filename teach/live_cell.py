@@ -45,7 +45,7 @@ from robot.errors import RobotError
 from robot.kinematics import SawyerKinematics
 from teach.camera_sources import make_frame_source
 from teach.config import Config
-from teach.session import Sample
+from teach.session import FRAME_STREAM, Sample
 
 MIN_RATE_SHARE = 0.9  # an IMU below 90 % of its update rate fails the check
 MAX_LOSS = 0.02  # an IMU losing more than 2 % of its packets fails the check
@@ -273,6 +273,9 @@ class LiveCell:
             for marker_id, p in found:
                 row = (round(t, 4), marker_id, *(round(float(v), 5) for v in p))
                 self._queue.put(Sample(t, "objects", row))
+            # The image and its marker corners, for the take's camera record (teach.camera_raw).
+            corners = [(d.marker_id, d.corners) for d in self.tracker.detections[-1][1]]
+            self._queue.put(Sample(t, FRAME_STREAM, (round(t, 4), frame.image, corners)))
 
     # -- health ------------------------------------------------------------------------
 

@@ -57,8 +57,7 @@ def pump(
         if sample is not None:
             recorder.write(sample)
         else:
-            for writer in recorder.writers.values():
-                writer.tick()
+            recorder.tick()
         now = time.monotonic()
         if live is not None and now - last_view > 0.25:
             live.update(status_view(machine, recorder, t), refresh=True)
@@ -225,7 +224,7 @@ def run_live(args: argparse.Namespace, console: Console) -> int:
          "software_version": __version__, "config": config.raw, "robot": args.robot},
     )  # fmt: skip
     cell = LiveCell(config, args.robot)
-    recorder = Recorder(folder)
+    recorder = Recorder(folder, camera_record=settings.camera_record)
     try:
         cell.connect()
         for name, error in cell.errors.items():

@@ -597,7 +597,14 @@ def log_take_folder(
         logged.append("executed")
     camera = camera_raw.read_camera_record(folder)
     if camera is not None:
-        log_camera_record(rec, camera)
+        t0 = _take_t0(folder)  # a take of the drivers: raw/ on stream time (teach.camera_raw)
+        log_camera_record(
+            rec,
+            dataclasses.replace(
+                camera, frame_t=camera.frame_t - t0, image_t=camera.image_t - t0,
+                det_t=camera.det_t - t0,
+            ),
+        )  # fmt: skip
         logged.append(camera_raw.CAMERA_DIR)
     imu_path = folder / "raw" / "imu.csv"
     if imu_path.is_file():

@@ -50,13 +50,17 @@ import tty
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
 from pipeline.inertial import SEGMENTS, InertialParams, SegmentSignals
 from pipeline.types import FloatArray
+from teach.config_session import CameraRecordConfig
 from teach.errors import TakeError, TeachError
+
+if TYPE_CHECKING:
+    from teach.camera_raw import CameraRecorder
 
 RAW = "raw"
 IMU_FILE = "raw/imu.csv"
@@ -69,6 +73,7 @@ IMU_COLUMNS = ("t", "segment", "ax", "ay", "az", "gx", "gy", "gz")
 OBJECT_COLUMNS = ("t", "id", "x", "y", "z")
 TRIGGER_COLUMNS = ("t", "pressed")
 FLUSH_INTERVAL = 1.0  # s (wall clock): the most a killed recorder may lose
+FRAME_STREAM = "frame"  # camera images of a take of the drivers (teach.camera_raw)
 
 
 class State(enum.Enum):
@@ -309,7 +314,7 @@ class Sample:
     """One sample of one stream at take time ``t``."""
 
     t: float
-    stream: str  # "imu" | "objects" | "trigger"
+    stream: str  # "imu" | "objects" | "trigger" | "frame" (a camera image, drivers only)
     row: tuple[Any, ...]
 
 
@@ -442,7 +447,15 @@ def trigger_via_can(script: Sequence[tuple[float, bool]], seed: int) -> list[tup
 class Recorder:
     """Writes every sample into its raw stream and keeps per-stream health."""
 
-    def __init__(self, folder: Path, interval: float = FLUSH_INTERVAL) -> None:
+    def __init__(
+        self,
+        folder: Path,
+        interval: float = FLUSH_INTERVAL,
+        camera_record: CameraRecordConfig | None = None,
+    ) -> None:
+        self.folder = folder
+        self.camera_record = camera_record
+        self.camera: CameraRecorder | None = None  # made at the first camera frame
         self.writers = {
             "imu": RawWriter(folder / IMU_FILE, IMU_COLUMNS, interval),
             "objects": RawWriter(folder / OBJECTS_FILE, OBJECT_COLUMNS, interval),
@@ -455,28 +468,52 @@ class Recorder:
         }
 
     def write(self, sample: Sample) -> None:
-        """Append ``sample`` to its stream."""
-        self.writers[sample.stream].write(sample.row)
-        health = self.health[sample.stream]
-        health.received += 1
-        health.last_t = sample.t
+        """Append ``sample`` to its stream.
+
+        A ``frame`` sample (``(t, image, [(id, corners)])``, from a camera of the drivers)
+        goes to the camera's raw record (:mod:`teach.camera_raw`).
+        """
+        if sample.stream == FRAME_STREAM:
+            if self.camera is None:
+                from teach.camera_raw import CameraRecorder  # it builds on this module
+
+                self.camera = CameraRecorder(self.folder, self.camera_record)
+            t, image, detections = sample.row
+            self.camera.add(t, image, detections)
+        else:
+            self.writers[sample.stream].write(sample.row)
+            health = self.health[sample.stream]
+            health.received += 1
+            health.last_t = sample.t
+        self.tick()
+
+    def tick(self) -> None:
+        """Flush the streams whose last flush is a flush interval old (call it when idle)."""
         for writer in self.writers.values():
             writer.tick()
+        if self.camera is not None:
+            self.camera.tick()
 
     def flush(self) -> None:
         """Flush every stream now (before reading them back)."""
         for writer in self.writers.values():
             writer.flush()
+        if self.camera is not None:
+            self.camera.flush()
 
     def close(self) -> None:
         """Flush and close every stream."""
         for writer in self.writers.values():
             writer.close()
+        if self.camera is not None:
+            self.camera.close()
 
     def restart(self) -> None:
         """Drop what was recorded (a redo): every stream back to its header."""
         for writer in self.writers.values():
             writer.restart()
+        if self.camera is not None:
+            self.camera.restart()
         for health in self.health.values():
             health.received = health.dropped = 0
             health.last_t = float("nan")

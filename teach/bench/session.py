@@ -352,7 +352,7 @@ class RerunRecorder(Recorder):
             self._imu[sample.row[1]].append(sample.row)
         elif sample.stream == "objects":
             self._objects.append(sample.row)
-        else:
+        elif sample.stream == "trigger":
             self._trigger.append(sample.row)
         if time.monotonic() - self._last_send >= SEND_INTERVAL:
             self.send()

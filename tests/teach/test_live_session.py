@@ -29,7 +29,7 @@ from drivers.imu.twin import AwindaStationTwin, still_mtws
 from drivers.trigger.config_trigger import CanTriggerConfig
 from drivers.trigger.twin import CanToolTwin
 from pipeline.inertial import InertialParams, estimate
-from teach import alignment_file, session
+from teach import alignment_file, camera_raw, session
 from teach import take as take_io
 from teach.cli import main
 
@@ -186,6 +186,11 @@ def test_session_records_the_twins_through_the_drivers(
         seen = objects[objects[:, 1] == marker_id, 2:5]
         assert seen.shape[0] > 10
         assert np.linalg.norm(np.median(seen, axis=0) - centre) < 0.01
+    # The camera's record: every frame indexed, a few kept as JPEG, the markers' corners.
+    record = camera_raw.read_camera_record(folder)
+    assert record is not None and record.frame_t.size >= len(set(objects[:, 0].tolist()))
+    assert 0 < len(record.image_files) < record.frame_t.size
+    assert set(record.det_ids.tolist()) == {3, 7}
     trigger = session.read_raw_numeric(folder, session.TRIGGER_FILE, session.TRIGGER_COLUMNS)
     presses = trigger[trigger[:, 1] == 1, 0]
     assert presses.size == 7  # two touches, start double press, the pinch, stop double press

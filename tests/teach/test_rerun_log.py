@@ -57,10 +57,10 @@ def write_imu_csv(folder: Path, n: int) -> None:
 CAMERA_FRAMES = 12  # at 6 frames/s: 2 s of camera, kept at 2 frames/s = 4 JPEGs
 
 
-def write_camera_record(folder: Path) -> list[list[int]]:
+def write_camera_record(folder: Path, t0: float = 0.0) -> list[list[int]]:
     """Rendered frames of two cubes (one leaves the view) through real ArUco detection.
 
-    Returns the marker ids detected in each frame.
+    Frames from time ``t0`` at 6 frames/s. Returns the marker ids detected in each frame.
     """
     camera = load_config().section("camera")
     intrinsics = Intrinsics.sawyer_hand_camera()
@@ -70,7 +70,7 @@ def write_camera_record(folder: Path) -> list[list[int]]:
     config = CameraRecordConfig(image_rate=2.0, jpeg_quality=80)
     with camera_raw.CameraRecorder(folder, config) as recorder:
         for k in range(CAMERA_FRAMES):
-            t = k / 6.0
+            t = t0 + k / 6.0
             cubes = [(7, np.array([0.60, -0.05, 0.015]), 0.3)]
             if k < CAMERA_FRAMES // 2:  # cube 3 is carried out of the view halfway
                 cubes.append((3, np.array([0.70, 0.08, 0.015]), -0.5))
@@ -237,7 +237,7 @@ def test_view_finds_the_recording_or_names_what_is_missing(
     assert main(["view", str(tmp_path)]) == 2
 
 
-def test_raw_imu_of_a_driver_take_is_on_take_time(tmp_path: Path) -> None:
+def test_raw_streams_of_a_driver_take_are_on_take_time(tmp_path: Path) -> None:
     # raw/ of a live take is stamped with stream time; take.json's take_t0 is take time 0.
     folder = tmp_path / "live"
     write_take(folder, simulate_table_task(1, 0))
@@ -248,6 +248,7 @@ def test_raw_imu_of_a_driver_take_is_on_take_time(tmp_path: Path) -> None:
         f"{float(r.split(',')[0]) + 12.5:.2f},{r.split(',', 1)[1]}" for r in lines[1:]
     ]
     imu.write_text("\n".join(shifted) + "\n")
+    write_camera_record(folder, t0=12.5)
     (folder / "take.json").write_text(json.dumps({"take_t0": 12.5}))
     path = rerun_log.write_take_recording(folder)
     times: list[float] = []
