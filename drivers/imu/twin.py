@@ -300,6 +300,16 @@ class AwindaStationTwin(Device):
                 del self._out[:sent]
             if self.measuring.is_set() and not self._out and self._next >= self._frames_total():
                 self.finished.set()
+        # Stopped: what the host sent last (its GoToConfig on close) is still answered for.
+        while True:
+            try:
+                data = os.read(self._master, 4096)
+            except OSError:
+                break  # nothing left (BlockingIOError) or the slave side went away
+            if not data:
+                break
+            for message in decoder.feed(data):
+                self._handle(message)
 
 
 def still_mtws(n_samples: int, *, n_mtws: int = 3, seed: int = 0) -> list[SimulatedMtw]:
