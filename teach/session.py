@@ -60,6 +60,7 @@ from teach.config_session import CameraRecordConfig
 from teach.errors import TakeError, TeachError
 
 if TYPE_CHECKING:
+    from drivers.camera.config_camera import CameraConfig
     from teach.camera_raw import CameraRecorder
 
 RAW = "raw"
@@ -345,13 +346,23 @@ class SimulatedCell:
 
     @classmethod
     def table_task(
-        cls, task: int, seed: int, noise: str = "paper", *, controls: bool = True
+        cls,
+        task: int,
+        seed: int,
+        noise: str = "paper",
+        *,
+        controls: bool = True,
+        image_rate: float = 0.0,
+        camera: CameraConfig | None = None,
     ) -> SimulatedCell:
         """Table I task ``task`` (layout and noise from ``seed``).
 
         With ``controls`` the operator double presses the trigger to start (just before
         the demonstration) and to end the recording (after it), and the trigger reaches
-        the session through the tool's twin and the CAN driver on a virtual bus.
+        the session through the tool's twin and the CAN driver on a virtual bus. With
+        ``image_rate`` > 0 the camera twin (``camera``, default the built-in camera)
+        renders that many frames per second, with their ArUco outlines, for the take's
+        camera record (the detections stay the simulator's).
         """
         from teach.sim.arm import ArmModel, simulate_arm
         from teach.sim.imu_model import ImuErrorModel, mtw_signals
@@ -378,6 +389,14 @@ class SimulatedCell:
                     (float(objects.t[k]), int(objects.ids[k]), *objects.p[k]),
                 )
             )
+        if image_rate > 0:
+            from drivers.camera.config_camera import CameraConfig
+            from teach.sim.twin_take import camera_views
+
+            wrist = motion.wrist[motion.take_start :]
+            views = camera_views(sim.demo, wrist, camera or CameraConfig(), image_rate, seed)
+            for t, image, corners in views:
+                samples.append(Sample(float(t), FRAME_STREAM, (round(float(t), 4), image, corners)))
         trigger = sim.trigger
         changes = list(zip(trigger.t.tolist(), trigger.pressed.tolist(), strict=True))
         duration = float(sim.demo.duration)

@@ -195,7 +195,13 @@ def run(args: argparse.Namespace) -> int:
     keyboard = open_keyboard(args, console)
     (folder / session.RAW).mkdir(parents=True)
     machine = StateMachine(folder)
-    cell = SimulatedCell.table_task(args.task, args.seed)
+    settings: SessionConfig = config.section("session")
+    cell = SimulatedCell.table_task(
+        args.task,
+        args.seed,
+        image_rate=settings.camera_record.image_rate,
+        camera=config.section("camera"),
+    )
     session.write_take_json(
         folder,
         {
@@ -209,8 +215,7 @@ def run(args: argparse.Namespace) -> int:
             "speed": args.speed,
         },
     )
-    recorder = Recorder(folder)
-    settings: SessionConfig = config.section("session")
+    recorder = Recorder(folder, camera_record=settings.camera_record)
     try:
         machine.go(State.HEALTH_CHECK)
         health_check(cell, console, args.force)

@@ -140,6 +140,26 @@ def record_trigger(
     return TriggerSignal(t=t, pressed=pressed), frames
 
 
+def _camera_twin(
+    demo: Demonstration, wrist: np.ndarray, camera_config: CameraConfig, rate: float, seed: int
+) -> tuple[CameraTwin, list[CubeTrack], Intrinsics]:
+    """The camera twin drawing ``demo``'s cubes (a random marker yaw each) and the tool."""
+    rng = np.random.default_rng(seed)
+    intrinsics = (
+        load_intrinsics(camera_config.intrinsics)
+        if camera_config.intrinsics
+        else Intrinsics.sawyer_hand_camera()
+    )
+    cubes = [
+        CubeTrack(cube_id, demo.t, track, yaw=float(rng.uniform(-math.pi, math.pi)))
+        for cube_id, track in demo.cube_tracks.items()
+    ]
+    renderer = TableRenderer(intrinsics, camera_config.camera2base, camera_config.aruco, seed=seed)
+    tool = ToolTrack(demo.t, demo.tip, wrist)
+    twin = CameraTwin(renderer, cubes, tool=tool, rate=rate, start=0.0, end=demo.duration)
+    return twin, cubes, intrinsics
+
+
 def record_camera(
     demo: Demonstration,
     wrist: np.ndarray,
@@ -152,22 +172,11 @@ def record_camera(
 
     ``recorder`` keeps a subsample of the frames and every frame's detections in ``raw/``.
     """
-    rng = np.random.default_rng(seed)
-    intrinsics = (
-        load_intrinsics(camera_config.intrinsics)
-        if camera_config.intrinsics
-        else Intrinsics.sawyer_hand_camera()
-    )
-    cubes = [
-        CubeTrack(cube_id, demo.t, track, yaw=float(rng.uniform(-math.pi, math.pi)))
-        for cube_id, track in demo.cube_tracks.items()
-    ]
-    renderer = TableRenderer(intrinsics, camera_config.camera2base, camera_config.aruco, seed=seed)
+    twin, cubes, intrinsics = _camera_twin(demo, wrist, camera_config, rate, seed)
     tracker = CubeTracker(
         CubeMarkerDetector(camera_config.aruco, intrinsics), camera_config.camera2base
     )
-    tool = ToolTrack(demo.t, demo.tip, wrist)
-    with CameraTwin(renderer, cubes, tool=tool, rate=rate, start=0.0, end=demo.duration) as camera:
+    with twin as camera:
         for frame in camera.frames():
             tracker.process(frame)
             if recorder is not None:
@@ -181,6 +190,23 @@ def record_camera(
         if int(i) in truth
     ]
     return objects, tracker.frames, float(np.median(errors)) if errors else math.nan
+
+
+def camera_views(
+    demo: Demonstration, wrist: np.ndarray, camera_config: CameraConfig, rate: float, seed: int
+) -> list[tuple[float, np.ndarray, list[tuple[int, np.ndarray]]]]:
+    """Rendered frames at ``rate`` with their ArUco marker corners: ``(t, image, [(id, uv)])``.
+
+    What the simulated cell shows of its camera (its detections come from
+    :mod:`teach.sim.sensors`, at the camera's full rate).
+    """
+    twin, _, intrinsics = _camera_twin(demo, wrist, camera_config, rate, seed)
+    detector = CubeMarkerDetector(camera_config.aruco, intrinsics)
+    with twin as camera:
+        return [
+            (frame.t, frame.image, [(d.marker_id, d.corners) for d in detector.detect(frame.image)])
+            for frame in camera.frames()
+        ]
 
 
 def run_twin_take(

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rerun as rr
 from hypothesis import given
 from hypothesis import strategies as st
 
-from teach import rerun_log, session
+from teach import camera_raw, rerun_log, session
 from teach import take as take_io
 from teach.cli import main
 from teach.errors import TakeError, TeachError
@@ -201,6 +202,17 @@ def test_the_operator_starts_and_ends_the_recording_with_double_presses(tmp_path
     assert trigger is not None
     assert trigger.pressed.tolist() == [False, True, False, True, False]
     assert trigger.t[1] > 0.0 and trigger.t[-1] < cell.duration
+    # The camera twin's frames at session.camera_record.image_rate, with their outlines,
+    # are in the take's camera record and its rerun view.
+    record = camera_raw.read_camera_record(folder)
+    assert record is not None
+    assert record.image_t.size == pytest.approx(2.0 * cell.duration, abs=2)
+    assert set(record.det_ids.tolist()) == {int(i) for i in take_io.read_objects(folder).ids}
+    store = rr.chunk.RrdReader(folder / rerun_log.RECORDING_FILE).stream().collect()
+    images = sum(
+        c.num_rows for c in store.stream() if c.entity_path == "/" + rerun_log.CAMERA_IMAGE
+    )
+    assert images == record.image_t.size
 
 
 def test_redo_from_the_keyboard_drops_the_first_attempt(tmp_path: Path) -> None:
