@@ -117,8 +117,10 @@ def global_search(
         c, s = np.cos(theta), np.sin(theta)
         rotated = np.column_stack([c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]])
         proposals = target - rotated  # (P, 2): translation each pair proposes
-        diff = proposals[:, None, :] - proposals[None, :, :]  # (P_candidate, P_pair, 2)
-        agree = np.exp(-np.sum(diff**2, axis=2) / two_w2)
+        # ‖p_i − p_j‖² as ‖p_i‖² + ‖p_j‖² − 2 p_i·p_j: one (P, P) product, no (P, P, 2) array.
+        norms = np.einsum("ij,ij->i", proposals, proposals)
+        d2 = np.maximum(norms[:, None] + norms[None, :] - 2.0 * (proposals @ proposals.T), 0.0)
+        agree = np.exp(-d2 / two_w2)  # (P_candidate, P_pair)
         per_hand = np.maximum.reduceat(agree, first, axis=1)  # best object per hand event
         scores = per_hand.sum(axis=1)
         k = int(np.argmax(scores))
