@@ -1,6 +1,7 @@
 """Monte Carlo suite: ``paper`` and ``robust`` side by side on random takes.
 
-For each noise level (the paper's, and twice it) ``N`` random takes
+For each noise level (the paper's, twice it, and twice the IMU's error with the paper's
+camera) ``N`` random takes
 (:mod:`teach.sim.montecarlo`) are corrected by both modes; printed per mode: success rate
 (every pick and place within 30 mm horizontally — the paper's criterion), strict success
 (every event within 10 mm in 3-D), median and 95th-percentile event error (horizontal,
@@ -9,7 +10,9 @@ verdict's flag rates (share of failing takes flagged ``review``/``redo``, share 
 succeeding takes flagged), and how often every event was paired with its own cube and
 kind (so that a failure can be told apart: wrong pairs, or the camera's own error). A
 take whose correction raises counts as a failure, with its raw IMU errors, and as flagged
-(the user is told). Two worker processes.
+(the user is told). A third column per suite, *camera alone*, puts every event where
+the camera saw its cube (true pairs): the floor of any camera-based correction. Two
+worker processes.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from rich.table import Table
 TITLE = "Monte Carlo: paper vs robust on random takes"
 MODES = ("paper", "robust")
 CAMERA = "camera alone"  # every event where the camera saw its cube (true pairs): the floor
-NOISES = ("paper", "hard")
+NOISES = ("paper", "hard", "hard-imu")  # hard-imu: twice the IMU error, the paper camera
 TAKES = 200  # per noise level
 QUICK_TAKES = 12
 WORKERS = 2
@@ -175,9 +178,11 @@ def _mm(value: float) -> str:
     return "—" if np.isnan(value) else f"{value:.1f} mm"
 
 
-def table(summaries: dict[tuple[str, str], dict[str, float]]) -> Table:
+def table(
+    summaries: dict[tuple[str, str], dict[str, float]], title: str = "Monte Carlo suite"
+) -> Table:
     """The side-by-side table: one column per (noise, mode)."""
-    out = Table(title="Monte Carlo suite (random takes)")
+    out = Table(title=f"{title} (random takes)")
     out.add_column("metric")
     keys = list(summaries)
     for noise, mode in keys:
@@ -224,4 +229,8 @@ def run(quick: bool) -> None:
                 f"{len(failed) - len(own)} of them the camera's own view of some event is "
                 f"already 30 mm off; the method's own failures: seeds {own or 'none'}[/dim]"
             )
-    console.print(table(summaries))
+    main = {key: value for key, value in summaries.items() if key[0] != "hard-imu"}
+    console.print(table(main))
+    imu_only = {key: value for key, value in summaries.items() if key[0] == "hard-imu"}
+    if imu_only:
+        console.print(table(imu_only, "Twice the IMU's error, the paper's camera"))

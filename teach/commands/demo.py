@@ -39,6 +39,7 @@ from teach.commands.replay import cube_layout, outcome_table
 from teach.config import load_config
 from teach.errors import TeachError
 from teach.sim.scene import TABLE_I
+from teach.sim.sensors import NOISE_NAMES
 from teach.sim.takes import simulate_table_task, write_take
 
 HELP = "simulate the whole cell: record a task, correct, plan, replay on the mock, log to rerun"
@@ -56,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="layout and noise seed (default 0)")
     parser.add_argument(
         "--noise",
-        choices=("paper", "hard"),
+        choices=NOISE_NAMES,
         default="paper",
         help="sensor noise model of the simulator fallback (the twins model their own)",
     )

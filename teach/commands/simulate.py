@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from teach.sim.sensors import NOISE_NAMES
 from teach.sim.takes import simulate_table_task, write_take
 
 HELP = "write a simulated take (the paper's Table I tasks) with its ground truth"
@@ -16,7 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", type=int, default=3, choices=range(1, 11), metavar="N",
                         help="Table I task, 1–10 (default 3)")  # fmt: skip
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--noise", choices=("paper", "hard"), default="paper",
+    parser.add_argument("--noise", choices=NOISE_NAMES, default="paper",
                         help="sensor error level: the paper's, or twice it")  # fmt: skip
 
 

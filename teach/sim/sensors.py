@@ -15,6 +15,7 @@ Error magnitudes follow the paper (section II-A and III-A):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,11 @@ PAPER_MEAN_ERROR = (0.0285, 0.0618)  # m, the paper's range of the IMU mean erro
 
 @dataclass(frozen=True, kw_only=True)
 class NoiseModel:
-    """Sensor error magnitudes. ``paper()`` matches the paper; ``hard()`` doubles it."""
+    """Sensor error magnitudes.
+
+    ``paper()`` matches the paper; ``hard()`` doubles it; ``hard_imu()`` doubles the IMU's
+    only.
+    """
 
     imu_mean_error: tuple[float, float] = PAPER_MEAN_ERROR  # m, drawn per take
     imu_heading_drift: float = np.deg2rad(3.0)  # rad/min, max |drift rate|
@@ -72,13 +77,27 @@ class NoiseModel:
         )
 
     @staticmethod
+    def hard_imu() -> NoiseModel:
+        """Twice the paper's IMU error, the paper's camera: what the correction must undo."""
+        hard, paper = NoiseModel.hard(), NoiseModel.paper()
+        camera = {
+            f: getattr(paper, f) for f in NoiseModel.__dataclass_fields__ if f.startswith("camera")
+        }
+        return dataclasses.replace(hard, **camera)
+
+    @staticmethod
     def named(name: str) -> NoiseModel:
-        """``"paper"`` or ``"hard"``."""
+        """One of :data:`NOISE_NAMES`."""
         if name == "paper":
             return NoiseModel.paper()
         if name == "hard":
             return NoiseModel.hard()
-        raise ValueError(f"noise must be 'paper' or 'hard', got {name!r}")
+        if name == "hard-imu":
+            return NoiseModel.hard_imu()
+        raise ValueError(f"noise must be one of {', '.join(NOISE_NAMES)}, got {name!r}")
+
+
+NOISE_NAMES = ("paper", "hard", "hard-imu")
 
 
 def _slow(rng: np.random.Generator, n: int, rate: float, period: float) -> FloatArray:

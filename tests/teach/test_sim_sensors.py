@@ -44,3 +44,10 @@ def test_camera_alone_is_the_error_of_the_detections_at_each_rest():
         t=sim.objects.t[keep], ids=sim.objects.ids[keep], p=sim.objects.p[keep]
     )
     assert np.isinf(camera_alone(sim.demo, blind).horizontal[0])
+
+
+def test_hard_imu_doubles_the_imu_and_keeps_the_paper_camera():
+    paper, hard, imu = NoiseModel.paper(), NoiseModel.hard(), NoiseModel.named("hard-imu")
+    assert imu.imu_mean_error == hard.imu_mean_error and imu.imu_offset == hard.imu_offset
+    assert imu.camera_bias == paper.camera_bias
+    assert imu.camera_max_error == paper.camera_max_error
