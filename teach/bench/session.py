@@ -12,8 +12,9 @@ operator's double presses), the crash-safe raw writers (:class:`teach.session.Re
 and the status view, plus rerun logging of every stream as it arrives: once a second the
 new IMU, cube and trigger rows go into ``recording.rrd`` through :mod:`teach.rerun_log`
 (``send_columns``). The live session itself writes its ``.rrd`` from ``raw/`` after the
-take; the logging here is what a live viewer costs. Camera images are not logged (the
-live recorder keeps none; it keeps the detections).
+take; the logging here is what a live viewer costs. Camera images are not sent to rerun
+live; the recorder keeps them in the take's camera record (``raw/camera/``, JPEG at
+``session.camera_record.image_rate``), from which the take's ``.rrd`` shows them.
 
 The *sensors* are the twins in other processes, in real time, on the real wire formats:
 
