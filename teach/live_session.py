@@ -21,7 +21,6 @@ two touches, or a fit that fails, reuse the stored alignment (else the configure
 from __future__ import annotations
 
 import argparse
-import time
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -32,7 +31,14 @@ from drivers.camera.config_camera import CameraConfig
 from pipeline.errors import PipelineInputError
 from pipeline.inertial import InertialParams
 from teach import __version__, alignment_file, session
-from teach.commands.session import _ask, interrupted, open_keyboard, settle_take, status_view
+from teach.commands.session import (
+    StatusRefresh,
+    _ask,
+    interrupted,
+    open_keyboard,
+    settle_take,
+    status_view,
+)
 from teach.config import Config, load_config
 from teach.config_session import SessionConfig
 from teach.errors import TeachError
@@ -50,7 +56,7 @@ def pump(
     live: Live | None = None,
 ) -> float:
     """Record every sample until stream time ``until``; return the last stream time."""
-    last_view = 0.0
+    refresh = StatusRefresh(live)
     t = cell.now()
     for sample in cell.stream():
         t = cell.now()
@@ -58,10 +64,7 @@ def pump(
             recorder.write(sample)
         else:
             recorder.tick()
-        now = time.monotonic()
-        if live is not None and now - last_view > 0.25:
-            live.update(status_view(machine, recorder, t), refresh=True)
-            last_view = now
+        refresh(machine, recorder, t)
         if t >= until:
             break
     return t
@@ -100,7 +103,7 @@ def record_live(
     """
     start: float | None = None
     waiting_release = False
-    last_view = 0.0
+    refresh = StatusRefresh(live)
     t = cell.now()
     for sample in cell.stream():
         t = cell.now()
@@ -129,10 +132,7 @@ def record_live(
             machine.note(f"{'double press' if double else 'Enter'}: stop")
             assert start is not None
             return start, stop
-        now = time.monotonic()
-        if live is not None and now - last_view > 0.25:
-            live.update(status_view(machine, recorder, t), refresh=True)
-            last_view = now
+        refresh(machine, recorder, t)
     if start is None:
         machine.note("the devices stopped before the recording started")
         return None

@@ -109,16 +109,16 @@ def _leave_one_out(
     if len(pairs) < 2:
         return predicted
     full = _local_model(events, eligible, pairs, model, H, Ob, rp)
-    paired = {a for a, _ in pairs}
     # The local model at time t depends only on the knots around t and their nearest
     # ``local_pairs`` pairs, so each leave-one-out model is fitted to the pairs nearest in
     # time (about the pivot of all the others, as the full fit would): the same
     # prediction at t, in linear rather than quadratic time over a long take.
     pair_times = np.array([times[a] for a, _ in pairs])
     pair_sum = H[[a for a, _ in pairs]].sum(axis=0)
+    pair_of = {a: k for k, (a, _) in enumerate(pairs)}
     for a in range(H.shape[0]):
-        if a in paired:
-            own = next(k for k, pair in enumerate(pairs) if pair[0] == a)
+        if a in pair_of:
+            own = pair_of[a]
             window = time_window(pair_times, float(times[a]), rp.local_pairs, own)
             others = [pairs[k] for k in window]
             pivot = (pair_sum - H[a]) / (len(pairs) - 1)

@@ -107,7 +107,7 @@ def record_attempt(
     """
     calibration_end = cell.calibration_start + 2.0
     start: float | None = None
-    last_view = 0.0
+    refresh = StatusRefresh(live)
     t = cell.samples[0].t
     for sample in cell.stream(speed):
         t = sample.t
@@ -128,15 +128,28 @@ def record_attempt(
             machine.note(f"{'double press' if double else 'Enter'}: stop", take_t=stop)
             assert start is not None
             return start, stop
-        now = time.monotonic()
-        if live is not None and now - last_view > 0.25:
-            live.update(status_view(machine, recorder, t), refresh=True)
-            last_view = now
+        refresh(machine, recorder, t)
     if start is None:
         machine.note("the stream ended before the recording started", take_t=t)
         return None
     machine.note("the stream ended: stop", take_t=t)
     return start, t
+
+
+class StatusRefresh:
+    """Redraws the live status view at most every ``period`` s (nothing without a view)."""
+
+    def __init__(self, live: Live | None, period: float = 0.25) -> None:
+        self.live = live
+        self.period = period
+        self._last = 0.0
+
+    def __call__(self, machine: StateMachine, recorder: Recorder, take_t: float) -> None:
+        """Redraw now if the last redraw is ``period`` old."""
+        now = time.monotonic()
+        if self.live is not None and now - self._last > self.period:
+            self.live.update(status_view(machine, recorder, take_t), refresh=True)
+            self._last = now
 
 
 def status_view(machine: StateMachine, recorder: Recorder, take_t: float) -> Group:
