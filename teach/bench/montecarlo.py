@@ -11,12 +11,15 @@ succeeding takes flagged), and how often every event was paired with its own cub
 kind (so that a failure can be told apart: wrong pairs, or the camera's own error). A
 take whose correction raises counts as a failure, with its raw IMU errors, and as flagged
 (the user is told). A third column per suite, *camera alone*, puts every event where
-the camera saw its cube (true pairs): the floor of any camera-based correction. Two
-worker processes.
+the camera saw its cube (true pairs): the floor of any camera-based correction. Below
+each suite a line gives *the IMU from its neighbours*: each event predicted from the IMU
+under the robust mode's local model fitted to the true positions of every other spot —
+what the IMU could add to a camera view. Two worker processes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import time
 from dataclasses import dataclass, field
@@ -29,6 +32,7 @@ from rich.table import Table
 TITLE = "Monte Carlo: paper vs robust on random takes"
 MODES = ("paper", "robust")
 CAMERA = "camera alone"  # every event where the camera saw its cube (true pairs): the floor
+IMU = "IMU from its neighbours"  # each event from the IMU and the other spots' true positions
 NOISES = ("paper", "hard", "hard-imu")  # hard-imu: twice the IMU error, the paper camera
 TAKES = 200  # per noise level
 QUICK_TAKES = 12
@@ -59,7 +63,12 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
     from pipeline.quality import assess
     from pipeline.types import HandTrajectory
     from teach.sim.montecarlo import random_take
-    from teach.sim.score import camera_alone, score_events, trajectory_rmse
+    from teach.sim.score import (
+        camera_alone,
+        imu_from_neighbours,
+        score_events,
+        trajectory_rmse,
+    )
     from teach.sim.sensors import NoiseModel
     from teach.sim.takes import truth_json
 
@@ -117,6 +126,11 @@ def run_take(job: tuple[int, str]) -> dict[str, Any]:
         crashed=False,
         seconds=0.0,
         paired_right=True,
+    )
+    rp = PipelineParams(mode="robust").robust
+    imu = imu_from_neighbours(sim.demo, sim.hand, rp.local_pairs, rp.kernel_width)
+    out[IMU] = dataclasses.replace(
+        out[CAMERA], success=imu.success, errors=[float(e) for e in imu.horizontal]
     )
     return out
 
@@ -221,6 +235,13 @@ def run(quick: bool) -> None:
         rows = run_suite(noise, n)
         for mode in (*MODES, CAMERA):
             summaries[(noise, mode)] = summarise(rows, mode)
+        camera, imu = summaries[(noise, CAMERA)], summarise(rows, IMU)
+        console.print(
+            f"[dim]{noise} noise: event error of the camera alone median "
+            f"{camera['median_mm']:.1f} mm, p95 {camera['p95_mm']:.1f} mm; of the IMU from its "
+            f"neighbours (the other spots' true positions) median {imu['median_mm']:.1f} mm, "
+            f"p95 {imu['p95_mm']:.1f} mm[/dim]"
+        )
         failed = [row for row in rows if not row["robust"].success]
         own = [row["seed"] for row in failed if row[CAMERA].success]
         if failed:

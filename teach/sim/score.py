@@ -102,3 +102,51 @@ def camera_alone(demo: Demonstration, objects: ObjectObservations) -> Score:
         horizontal.append(float(np.linalg.norm(d[:2])))
         spatial.append(float(np.linalg.norm(d)))
     return Score(horizontal=np.array(horizontal), spatial=np.array(spatial))
+
+
+def imu_from_neighbours(
+    demo: Demonstration, hand: HandTrajectory, neighbours: int, scale: float
+) -> Score:
+    """The IMU's own error at each event, knowing every other spot exactly.
+
+    Each event is predicted the way the robust mode corrects an event it has no camera
+    view of (:func:`pipeline.robust.local.fit_local`): the IMU trajectory under the local
+    heading + offset model of the other events, here fitted to their *true* positions.
+    The events at the same resting spot (a place and the next pick of that cube) are left
+    out together, since the camera sees them as one. So this is what the IMU could add to
+    a camera view of an event; a correction cannot weigh the IMU above the camera where
+    this is larger than :func:`camera_alone`.
+    """
+    from pipeline.robust.local import fit_local
+    from pipeline.robust.model import HeadingOffset
+
+    events = sorted(demo.events, key=lambda e: e.t)
+    rests: list[tuple[int, int]] = []
+    count: dict[int, int] = {}
+    for event in events:  # a pick leaves rest m, a place reaches rest m + 1
+        if event.kind == "place":
+            count[event.cube_id] = count.get(event.cube_id, 0) + 1
+        rests.append((event.cube_id, count.get(event.cube_id, 0)))
+    t = np.array([e.t for e in events])
+    true = np.array([e.position for e in events]).reshape(-1, 3)
+    imu = position_at(hand, t)
+    horizontal, spatial = [], []
+    for k in range(len(events)):
+        others = [j for j in range(len(events)) if rests[j] != rests[k]]
+        if len(others) < 2:
+            horizontal.append(np.inf)
+            spatial.append(np.inf)
+            continue
+        local = fit_local(
+            imu[others],
+            true[others],
+            t[others],
+            [(float(t[j]), float(t[j])) for j in others],
+            neighbours=neighbours,
+            scale=scale,
+            fallback=HeadingOffset(0.0, np.zeros(3)),
+        )
+        d = local.apply(imu[k : k + 1], t[k : k + 1])[0] - true[k]
+        horizontal.append(float(np.linalg.norm(d[:2])))
+        spatial.append(float(np.linalg.norm(d)))
+    return Score(horizontal=np.array(horizontal), spatial=np.array(spatial))
