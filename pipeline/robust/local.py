@@ -9,9 +9,10 @@ time and keeps the heading + offset form:
   ``local_pairs`` pairs nearest in time (its own move and the next one);
 - at any time ``t`` the model ``M(t)`` interpolates θ and the offset linearly between
   the pairs' times (constant before the first and after the last);
-- the residual ``ε_k = O_k − M(t_k) H_k`` of each pair is held over its hand POI's still
-  span and interpolated linearly in time between pairs, so that every paired event lands
-  exactly on its cube for its whole dwell.
+- the residual ``ε_k = O_k − M(t_k) p(t_k)`` of each pair — with ``p(t_k)`` the IMU at
+  the instant of a trigger change (the pinch closes or opens then), or the POI's position
+  for a pause without one — is held over its hand POI's still span and interpolated
+  linearly in time between pairs, so that every paired event lands exactly on its cube.
 
 The corrected trajectory is ``p̂(t) = M(t) p(t) + ε(t)``. An unpaired event, a rest or a
 hesitation thus receives the local heading and offset of its neighbours in time rather
@@ -129,6 +130,7 @@ def fit_local(
     scale: float,
     fallback: HeadingOffset,
     pivot: FloatArray | None = None,
+    at_event: FloatArray | None = None,
 ) -> LocalModel:
     """Local heading + offset models at each pair, and the residual knots.
 
@@ -139,6 +141,11 @@ def fit_local(
     neighbours : pairs (nearest in time, itself included) each local model is fitted to.
     scale : m, Cauchy width of the robust fits. fallback : the model with fewer than two pairs.
     pivot : the point the local models are expressed about (default: the mean of ``H``).
+    at_event : (n, 3) the hand positions the residual ``ε`` is taken from (default ``H``).
+        The models are fitted to ``H`` (a mean over the event window, steadier); the
+        residual is best taken from the IMU at the very instant the pinch closes or
+        opens, so that the corrected tool is on the cube then, whatever the IMU's jitter
+        within the window.
     """
     n = H.shape[0]
     if pivot is None:
@@ -147,6 +154,7 @@ def fit_local(
         empty = np.zeros(0)
         return LocalModel(pivot, empty, empty, np.zeros((0, 3)), empty, np.zeros((0, 3)))
     order = np.argsort(t, kind="stable")
+    at = (H if at_event is None else np.asarray(at_event, dtype=np.float64))[order]
     H, Ob, t = H[order], Ob[order], np.asarray(t, dtype=np.float64)[order]
     spans = [spans[k] for k in order]
     thetas, shifts = [], []
@@ -164,6 +172,6 @@ def fit_local(
     # Keep the knots strictly increasing (two pairs at one instant share a model).
     knot_t = t + np.arange(n) * 1e-9
     partial = LocalModel(pivot, knot_t, theta, shift, np.zeros(0), np.zeros((0, 3)))
-    residuals = Ob - partial.transform(H, t)
+    residuals = Ob - partial.transform(at, t)
     res_t, res_d = offset_knots(spans, list(residuals))
     return LocalModel(pivot, knot_t, theta, shift, res_t, res_d)

@@ -75,8 +75,12 @@ def _local_model(
     Ob: FloatArray,
     rp: RobustParams,
     pivot: FloatArray | None = None,
+    at_event: FloatArray | None = None,
 ) -> LocalModel:
-    """The local model (:mod:`pipeline.robust.local`) of a set of pairs."""
+    """The local model (:mod:`pipeline.robust.local`) of a set of pairs.
+
+    ``at_event`` (rows as ``H``): the hand positions the residual is taken from.
+    """
     a_idx = [a for a, _ in pairs]
     b_idx = [b for _, b in pairs]
     return fit_local(
@@ -88,6 +92,7 @@ def _local_model(
         scale=rp.kernel_width,
         fallback=model,
         pivot=pivot,
+        at_event=None if at_event is None else at_event[a_idx].reshape(-1, 3),
     )
 
 
@@ -223,8 +228,18 @@ def correct_robust(
 
     H = np.array([events[i].poi.P for i in eligible]).reshape(-1, 3)
     Ob = np.array([oe.poi.P for oe in object_events]).reshape(-1, 3)
+    # The pinch closes (opens) at the trigger change: an anchored event's residual is
+    # taken from the IMU at that instant, so the corrected tool is on its cube then.
+    at_event = np.array(
+        [
+            [np.interp(ev.t, hand.t, hand.p[:, k]) for k in range(3)] if ev.anchored else ev.poi.P
+            for ev in (events[i] for i in eligible)
+        ]
+    ).reshape(-1, 3)
     if pairs:
-        corrected = _local_model(events, eligible, pairs, model, H, Ob, rp).correct(hand)
+        corrected = _local_model(events, eligible, pairs, model, H, Ob, rp, None, at_event).correct(
+            hand
+        )
     else:
         corrected = HandTrajectory(t=hand.t.copy(), p=hand.p.copy())
 

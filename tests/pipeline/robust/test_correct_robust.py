@@ -34,6 +34,24 @@ def test_every_event_is_paired_and_on_its_cube(task, seed):
     assert R[2, 2] == pytest.approx(1.0) and np.allclose(R[2, :2], 0) and np.allclose(R[:2, 2], 0)
 
 
+@pytest.mark.parametrize(("task", "seed", "noise"), [(6, 1, "paper"), (9, 0, "hard")])
+def test_the_corrected_tool_is_on_its_cube_when_the_pinch_closes_and_opens(task, seed, noise):
+    sim = simulate_table_task(task, seed, noise)
+    correction = correct(sim.hand, sim.objects, sim.trigger, ROBUST)
+    change_t, _ = sim.trigger.changes()
+    assert len(correction.pairs) == change_t.size
+    for pair in correction.pairs:
+        poi = correction.hand_pois[pair.hand_index]
+        (t,) = change_t[(change_t >= poi.s) & (change_t <= poi.e)]
+        at_change = [
+            np.interp(t, correction.corrected.t, correction.corrected.p[:, k]) for k in range(3)
+        ]
+        # Exactly where the camera saw the cube, whatever the IMU's jitter around the change.
+        np.testing.assert_allclose(
+            at_change, correction.object_pois[pair.object_index].P, atol=1e-9
+        )
+
+
 def test_without_trigger_the_same_machinery_runs_and_says_so():
     sim = simulate_table_task(3, 0)
     correction = correct(sim.hand, sim.objects, None, ROBUST)
