@@ -13,4 +13,5 @@ SECTIONS: dict[str, str] = {
     "drivers": "teach.bench.drivers",
     "session": "teach.bench.session",
     "montecarlo": "teach.bench.montecarlo",
+    "variations": "teach.bench.variations",
 }
