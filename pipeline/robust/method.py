@@ -230,12 +230,10 @@ def correct_robust(
     Ob = np.array([oe.poi.P for oe in object_events]).reshape(-1, 3)
     # The pinch closes (opens) at the trigger change: an anchored event's residual is
     # taken from the IMU at that instant, so the corrected tool is on its cube then.
-    at_event = np.array(
-        [
-            [np.interp(ev.t, hand.t, hand.p[:, k]) for k in range(3)] if ev.anchored else ev.poi.P
-            for ev in (events[i] for i in eligible)
-        ]
-    ).reshape(-1, 3)
+    event_t = np.array([events[i].t for i in eligible])
+    at_change = np.column_stack([np.interp(event_t, hand.t, hand.p[:, k]) for k in range(3)])
+    anchored_rows = np.array([events[i].anchored for i in eligible], dtype=bool)
+    at_event = np.where(anchored_rows[:, None], at_change.reshape(-1, 3), H)
     if pairs:
         corrected = _local_model(events, eligible, pairs, model, H, Ob, rp, None, at_event).correct(
             hand

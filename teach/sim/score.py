@@ -115,18 +115,20 @@ def imu_from_neighbours(
     The events at the same resting spot (a place and the next pick of that cube) are left
     out together, since the camera sees them as one. So this is what the IMU could add to
     a camera view of an event; a correction cannot weigh the IMU above the camera where
-    this is larger than :func:`camera_alone`.
+    this is larger than :func:`camera_alone`. An event with fewer than two other spots'
+    events to go by counts as infinitely far. Events in ``demo.events`` order.
     """
     from pipeline.robust.local import fit_local
     from pipeline.robust.model import HeadingOffset
 
-    events = sorted(demo.events, key=lambda e: e.t)
-    rests: list[tuple[int, int]] = []
+    events = demo.events
+    rests: list[tuple[int, int]] = [(0, 0)] * len(events)
     count: dict[int, int] = {}
-    for event in events:  # a pick leaves rest m, a place reaches rest m + 1
+    for k in sorted(range(len(events)), key=lambda k: events[k].t):
+        event = events[k]  # in time order: a pick leaves rest m, a place reaches rest m + 1
         if event.kind == "place":
             count[event.cube_id] = count.get(event.cube_id, 0) + 1
-        rests.append((event.cube_id, count.get(event.cube_id, 0)))
+        rests[k] = (event.cube_id, count.get(event.cube_id, 0))
     t = np.array([e.t for e in events])
     true = np.array([e.position for e in events]).reshape(-1, 3)
     imu = position_at(hand, t)

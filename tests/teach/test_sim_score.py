@@ -57,7 +57,7 @@ def test_an_imu_off_by_a_heading_and_an_offset_predicts_every_event_exactly(
 
 def test_the_place_and_pick_at_one_spot_are_left_out_together(task4: SimulatedTake) -> None:
     demo = at_the_tip(task4.demo)
-    events = sorted(demo.events, key=lambda e: e.t)
+    events = demo.events
     assert [(e.kind, e.cube_id) for e in events][1:3] == [("place", 23), ("pick", 23)]
     # The IMU is 20 mm off in x from just before the place to just after the next pick.
     p = rigid(demo.tip, np.deg2rad(-3.0), np.array([0.01, 0.04, 0.0]))
