@@ -60,10 +60,7 @@ def pump(
     t = cell.now()
     for sample in cell.stream():
         t = cell.now()
-        if sample is not None:
-            recorder.write(sample)
-        else:
-            recorder.tick()
+        recorder.record(sample)
         refresh(machine, recorder, t)
         if t >= until:
             break
@@ -107,8 +104,7 @@ def record_live(
     t = cell.now()
     for sample in cell.stream():
         t = cell.now()
-        if sample is not None:
-            recorder.write(sample)
+        recorder.record(sample)
         key = keyboard.key() if keyboard is not None else None
         if key == "q":
             return None
@@ -154,13 +150,12 @@ def collect_touches(
     touches: list[float] = []
     last = cell.now()
     for sample in cell.stream():
-        if sample is not None:
-            recorder.write(sample)
-            if sample.stream == "trigger" and sample.row[1]:
-                touches.append(sample.t)
-                last = cell.now()
-                machine.note(f"touch {len(touches)} at {sample.t:.2f} s")
-                console.print(f"  touch {len(touches)}")
+        recorder.record(sample)
+        if sample is not None and sample.stream == "trigger" and sample.row[1]:
+            touches.append(sample.t)
+            last = cell.now()
+            machine.note(f"touch {len(touches)} at {sample.t:.2f} s")
+            console.print(f"  touch {len(touches)}")
         key = keyboard.key() if keyboard is not None else None
         if len(touches) == MAX_TOUCHES or key == "enter" or cell.now() - last > timeout:
             break

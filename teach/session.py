@@ -506,6 +506,13 @@ class Recorder:
             health.last_t = sample.t
         self.tick()
 
+    def record(self, sample: Sample | None) -> None:
+        """:meth:`write` a sample, or :meth:`tick` when a live stream had none to give."""
+        if sample is None:
+            self.tick()
+        else:
+            self.write(sample)
+
     def tick(self) -> None:
         """Flush the streams whose last flush is a flush interval old (call it when idle)."""
         for writer in self.writers.values():

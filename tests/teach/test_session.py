@@ -254,3 +254,15 @@ def test_redo_from_the_keyboard_drops_the_first_attempt(tmp_path: Path) -> None:
     rows = session.read_raw_csv(folder / session.IMU_FILE, session.IMU_COLUMNS)
     assert len(rows) == sum(1 for s in cell.samples if s.stream == "imu")  # one attempt only
     assert (folder / take_io.CORRECTED_FILE).is_file()
+
+
+def test_an_idle_live_stream_still_flushes_what_was_received(tmp_path):
+    from teach.session import TRIGGER_FILE, Recorder, Sample
+
+    recorder = Recorder(tmp_path, interval=0.05)
+    recorder.record(Sample(t=1.0, stream="trigger", row=(1.0, 1)))
+    time.sleep(0.1)
+    recorder.record(None)  # the devices had nothing to give this time round
+    # On disk now, not only when the next sample comes or the recorder closes.
+    assert (tmp_path / TRIGGER_FILE).read_text().splitlines()[-1] == "1.0,1"
+    recorder.close()
